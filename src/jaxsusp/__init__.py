@@ -1,0 +1,28 @@
+"""jaxsusp: differentiable suspension kinematics & compliance (K&C) analysis in JAX.
+
+Pipeline: config -> :class:`Model` (:func:`load`) -> equilibrium (:func:`solve`, implicit
+adjoint) -> compliance matrix (:func:`compliance_matrix`) -> characteristic values
+(:func:`characteristics`).
+"""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from ._characteristics import SIDE_KEYS as SIDE_KEYS  # noqa: E402
+from ._characteristics import characteristics as characteristics  # noqa: E402
+from ._compliance import compliance_matrix as compliance_matrix  # noqa: E402
+from ._compliance import mirrored as mirrored  # noqa: E402
+from ._config import ConfigError as ConfigError  # noqa: E402
+from ._equilibrium import Drivers as Drivers  # noqa: E402
+from ._equilibrium import EquilibriumError as EquilibriumError  # noqa: E402
+from ._equilibrium import Loads as Loads  # noqa: E402
+from ._equilibrium import State as State  # noqa: E402
+from ._equilibrium import solve as solve  # noqa: E402
+from ._model import Model as Model  # noqa: E402
+from ._model import Poses as Poses  # noqa: E402
+from ._sweep import sweep as sweep  # noqa: E402
+from .templates import TEMPLATES as TEMPLATES  # noqa: E402
+from .templates import load as load  # noqa: E402
+
+__version__ = "0.1.0"

@@ -1,0 +1,133 @@
+"""Characteristic values of the kinematic and elastic steering axes (paper eq. 6-9, 12-14).
+
+For the left wheel, with ``c[i, j]`` the 1-based entries of the compliance matrix and ``R``
+the loaded radius:
+
+- kinematic steering axis, from ``d_rack,ty = 0`` (steering feedback):
+  ``r_k = (c14,1 - c14,5 R) / c14,6``, ``n_k = (c14,2 + c14,4 R) / c14,6``,
+  ``p_k = -c14,3 / c14,6``, kingpin offset ``c14,1 / c14,6``, caster offset
+  ``c14,2 / c14,6``, ``i_steer = c14,14 / c6,14``;
+- elastic steering axis / toe neutral point, from ``d_wheel,left,rz = 0`` (toe):
+  ``r_e = (c6,1 - c6,5 R) / c6,6``, ``n_e = (c6,2 + c6,4 R) / c6,6``,
+  ``p_e = -c6,3 / c6,6``, and ``c6,6``.
+
+``n_e`` uses the sign convention of ``n_k`` (+ = ahead of the contact patch); the paper
+prints it with the opposite sign. Lateral values are + inboard of the contact patch.
+
+The right wheel uses the same formulas on the mirror image of the axle (``mirrored``), so a
+mirror-symmetric axle gives equal values on both sides.
+
+Caster and kingpin inclination are those of the kinematic steering axis: the screw axis of
+the wheel-carrier motion caused by a rack force (column 14 of ``C``). Toe and camber come
+from the wheel's spin axis.
+"""
+
+import jax.numpy as jnp
+
+from ._compliance import compliance_matrix, mirrored
+from ._equilibrium import DEG, MM, State, loaded_radius
+from ._model import Model
+
+RAD2DEG = 180.0 / jnp.pi
+
+SIDE_KEYS = (
+    "toe_deg",
+    "camber_deg",
+    "caster_deg",
+    "kpi_deg",
+    "r_k_mm",
+    "n_k_mm",
+    "p_k_mm",
+    "kingpin_offset_mm",
+    "caster_offset_mm",
+    "i_steer_mm_per_deg",
+    "r_e_mm",
+    "n_e_mm",
+    "p_e_mm",
+    "c66_deg_per_kNm",
+    "wheel_center_x_mm",
+    "wheel_center_y_mm",
+    "wheel_center_z_mm",
+    "wheel_travel_mm",
+    "loaded_radius_mm",
+    "vertical_force_N",
+)
+
+
+def steering_axis_values(C, R):
+    """Kinematic and elastic steering-axis values from a left-wheel ``C`` (SI) and ``R`` (m)."""
+    c = lambda i, j: C[i - 1, j - 1]  # noqa: E731  (1-based, as printed in the paper)
+    out = {
+        "r_k_mm": (c(14, 1) - c(14, 5) * R) / c(14, 6) / MM,
+        "n_k_mm": (c(14, 2) + c(14, 4) * R) / c(14, 6) / MM,
+        "p_k_mm": -c(14, 3) / c(14, 6) / MM,
+        "kingpin_offset_mm": c(14, 1) / c(14, 6) / MM,
+        "caster_offset_mm": c(14, 2) / c(14, 6) / MM,
+        "i_steer_mm_per_deg": c(14, 14) / c(6, 14) / MM * DEG,
+        "r_e_mm": (c(6, 1) - c(6, 5) * R) / c(6, 6) / MM,
+        "n_e_mm": (c(6, 2) + c(6, 4) * R) / c(6, 6) / MM,
+        "p_e_mm": -c(6, 3) / c(6, 6) / MM,
+        "c66_deg_per_kNm": c(6, 6) * RAD2DEG * 1e3,
+    }
+    # Screw axis of the steering motion: wheel twist per unit rack force.
+    w = C[3:6, 13]
+    e = w / jnp.linalg.norm(w) * jnp.sign(w[2])
+    out["kpi_deg"] = jnp.arctan2(e[1], e[2]) * RAD2DEG
+    out["caster_deg"] = jnp.arctan2(e[0], e[2]) * RAD2DEG
+    return out
+
+
+def _alignment(model: Model, state: State, i: int):
+    w = model.wheels[i]
+    s = state.poses.R[w.carrier] @ w.spin_axis_design()
+    if w.side == "right":
+        s = s * jnp.array([1.0, -1.0, 1.0])
+    toe = jnp.arctan2(-s[0], -s[1])
+    camber = jnp.arcsin(jnp.clip(-s[2], -1.0, 1.0))
+    return toe * RAD2DEG, camber * RAD2DEG
+
+
+def characteristics(model: Model, state: State, C=None) -> dict:
+    """All characteristic values at ``state``, per side and for the rack.
+
+    **Returns:** ``{"left": {...}, "right": {...}, "rack": {...}}``. Per-side keys (user
+    units): ``toe_deg`` (+ toe-in), ``camber_deg`` (+ top outward), ``caster_deg``,
+    ``kpi_deg``, ``r_k_mm``, ``n_k_mm``, ``p_k_mm``, ``kingpin_offset_mm``,
+    ``caster_offset_mm``, ``i_steer_mm_per_deg``, ``r_e_mm``, ``n_e_mm``, ``p_e_mm``,
+    ``c66_deg_per_kNm``, ``wheel_center_{x,y,z}_mm`` (global), ``wheel_travel_mm``,
+    ``loaded_radius_mm``, ``vertical_force_N`` (jack or tyre force). Rack keys:
+    ``rack_travel_mm``, ``rack_force_N`` (force of the steering system on the rack, +y),
+    ``steering_wheel_angle_deg``, ``torsion_bar_torque_Nm``.
+    """
+    if C is None:
+        C = compliance_matrix(model, state)
+    out = {}
+    for i, side in enumerate(("left", "right")):
+        w = model.wheels[i]
+        Cs = C if side == "left" else mirrored(C)
+        wc = state.poses.p[w.carrier]
+        z0 = model.points[w.center_key][2]
+        wf = state.drivers.wheel_force
+        R = loaded_radius(
+            model, i, wc[2], state.drivers.wheel_travel[i] * MM,
+            force=None if wf is None else wf[i],
+        )
+        vals = steering_axis_values(Cs, R)
+        vals["toe_deg"], vals["camber_deg"] = _alignment(model, state, i)
+        vals["wheel_center_x_mm"] = wc[0] / MM
+        vals["wheel_center_y_mm"] = wc[1] / MM
+        vals["wheel_center_z_mm"] = wc[2] / MM
+        vals["wheel_travel_mm"] = (wc[2] - z0) / MM
+        vals["loaded_radius_mm"] = R / MM
+        vals["vertical_force_N"] = state.vertical_force[i]
+        out[side] = {k: vals[k] for k in SIDE_KEYS}
+    rack = model.rack
+    u = state.poses.p[rack, 1] - model.points[model.body_ref[rack]][1]
+    st = model.steering
+    out["rack"] = {
+        "rack_travel_mm": u / MM,
+        "rack_force_N": st.rack_force(u, state.phi_sw),
+        "steering_wheel_angle_deg": state.phi_sw * RAD2DEG,
+        "torsion_bar_torque_Nm": st.torsion_bar_torque(u, state.phi_sw),
+    }
+    return out

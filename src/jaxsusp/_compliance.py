@@ -1,0 +1,59 @@
+"""The 18 x 18 compliance matrix of the axle at an operating point (paper eq. 1-4).
+
+DOF order (0-based here, 1-based in the paper): 0-5 left wheel centre x, y, z, rx, ry, rz;
+6-11 right wheel centre; 12-17 rack x, y, z, rx, ry, rz. Translations in m, rotations in rad
+about the global axes, forces in N, moments in N*m: ``C[i, j]`` is the displacement of DOF
+``i`` per unit load at DOF ``j``.
+
+``C`` is the tangent of the equilibrium: the Jacobian ``A`` of the residual with the drivers
+released (jack and tyre forces held as dead loads, the steering wheel held at its angle) is
+taken with ``jax.jacfwd`` at the converged state, and ``C = -E^T A^{-1} E / F0`` where ``E``
+picks the generalized-force rows of the wheel carriers and the rack.
+"""
+
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._equilibrium import F0, K0, State, residual_released
+from ._model import Model
+
+
+def _dof_rows(model: Model):
+    rows = []
+    for body in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
+        rows.extend(range(6 * body, 6 * body + 6))
+    return jnp.array(rows)
+
+
+def tangent(model: Model, state: State) -> Float[Array, "n n"]:
+    """Jacobian of the released residual at the state (scaled units)."""
+    nq = 6 * model.n_bodies
+    y0 = jnp.concatenate([jnp.zeros(nq), state.lam / K0])
+    return jax.jacfwd(lambda y: residual_released(model, state, y))(y0)
+
+
+def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
+    """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
+    A = tangent(model, state)
+    rows = _dof_rows(model)
+    E = jnp.zeros((A.shape[0], 18)).at[rows, jnp.arange(18)].set(1.0)
+    X = jnp.linalg.solve(A, E)
+    return -X[rows, :] / F0
+
+
+# Mirror image (y -> -y) of a 6-vector [translation; rotation]: y flips, and the rotation,
+# an axial vector, flips its x and z components.
+MIRROR6 = jnp.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def mirrored(C: Float[Array, "18 18"]) -> Float[Array, "18 18"]:
+    """``C`` of the mirror-image axle with left and right exchanged.
+
+    The right corner, mirrored, becomes the left corner, so the left-wheel formulas applied
+    to the result give the right wheel's characteristic values.
+    """
+    m = jnp.concatenate([MIRROR6, MIRROR6, MIRROR6])
+    Cm = C * m[:, None] * m[None, :]
+    perm = jnp.concatenate([jnp.arange(6, 12), jnp.arange(0, 6), jnp.arange(12, 18)])
+    return Cm[perm][:, perm]

@@ -1,0 +1,453 @@
+"""The axle model: rigid bodies, exact joints and elastic elements, as equinox Modules.
+
+Conventions (internal, SI): lengths in m, forces in N, moments in N*m, angles in rad,
+translational rates in N/m, rotational rates in N*m/rad. The global frame is the Adams/Car
+vehicle frame (x rearward, y to the right, z up).
+
+Every body has its design orientation equal to the identity and a reference point given by a
+hardpoint (the wheel centre for a wheel carrier). A body point with design coordinates ``X``
+is at ``p + R @ (X - X_ref)`` in a pose ``(p, R)``. Hardpoints are stored once, in
+``Model.points``, and every joint and element refers to them by key, so a derivative with
+respect to a hardpoint collects every place it is used. Topology (body indices, keys, the
+kind of each joint) is static; coordinates and rates are differentiable leaves.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._curves import Curve, smooth_ramp
+from ._rotation import log_so3
+
+CHASSIS = -1
+
+
+class Poses(eqx.Module):
+    """Poses of all bodies: reference-point positions ``p`` (m) and rotations ``R``."""
+
+    p: Float[Array, "nb 3"]
+    R: Float[Array, "nb 3 3"]
+
+
+def _unit(v):
+    return v / jnp.sqrt(jnp.dot(v, v))
+
+
+def perpendicular_pair(a, hint: int):
+    """Two unit vectors perpendicular to ``a`` and to each other (``hint``: static axis)."""
+    e = jnp.eye(3)[hint]
+    b1 = _unit(jnp.cross(a, e))
+    b2 = jnp.cross(a, b1)
+    return b1, b2
+
+
+def least_aligned_axis(a) -> int:
+    """Index of the global axis least aligned with ``a`` (evaluated at build time)."""
+    import numpy as np
+
+    return int(np.argmin(np.abs(np.asarray(a))))
+
+
+# --------------------------------------------------------------------------- model access
+
+
+def world_point(model: Model, poses: Poses, body: int, key: str):
+    """World position (m) of hardpoint ``key`` taken as fixed to ``body``."""
+    X = model.points[key]
+    if body == CHASSIS:
+        return X
+    X_ref = model.points[model.body_ref[body]]
+    return poses.p[body] + poses.R[body] @ (X - X_ref)
+
+
+def world_rotation(poses: Poses, body: int):
+    if body == CHASSIS:
+        return jnp.eye(3)
+    return poses.R[body]
+
+
+def axis_of(model: Model, axis) -> Float[Array, "3"]:
+    """Unit axis from a spec: a pair of point keys ``(from, to)`` or a fixed 3-vector."""
+    if isinstance(axis, tuple) and len(axis) == 2 and isinstance(axis[0], str):
+        return _unit(model.points[axis[1]] - model.points[axis[0]])
+    return _unit(jnp.asarray(axis, dtype=float))
+
+
+# --------------------------------------------------------------------------- joints
+
+
+class AbstractJoint(eqx.Module):
+    """A rigid joint: constraint equations ``g(poses) = 0`` (m; angles times 1 m)."""
+
+    name: eqx.AbstractVar[str]
+
+    @abc.abstractmethod
+    def size(self) -> int: ...
+
+    @abc.abstractmethod
+    def residual(self, model: Model, poses: Poses) -> Float[Array, " k"]: ...
+
+
+class Spherical(AbstractJoint):
+    """Ball joint: the point ``key`` of body ``i`` coincides with that of body ``j``."""
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key: str = eqx.field(static=True)
+
+    def size(self):
+        return 3
+
+    def residual(self, model, poses):
+        return world_point(model, poses, self.i, self.key) - world_point(
+            model, poses, self.j, self.key
+        )
+
+
+class Inline(AbstractJoint):
+    """Point ``key`` of body ``i`` stays on the line through it along ``axis`` (in ``j``)."""
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key: str = eqx.field(static=True)
+    axis: tuple = eqx.field(static=True)
+    hint: int = eqx.field(static=True)
+
+    def size(self):
+        return 2
+
+    def residual(self, model, poses):
+        a = axis_of(model, self.axis)
+        b1, b2 = perpendicular_pair(a, self.hint)
+        Rj = world_rotation(poses, self.j)
+        d = world_point(model, poses, self.i, self.key) - world_point(
+            model, poses, self.j, self.key
+        )
+        return jnp.stack([jnp.dot(d, Rj @ b1), jnp.dot(d, Rj @ b2)])
+
+
+class Orientation(AbstractJoint):
+    """Locks rotations of body ``i`` relative to body ``j``.
+
+    ``free_axis`` ``None`` locks all three rotations; an axis spec leaves the rotation about
+    that axis free (revolute); ``spin_axis`` leaves two rotations free and locks only the
+    spin about the given axis (the extra equation of a universal joint).
+    """
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    kind: str = eqx.field(static=True)  # "fixed" | "revolute" | "universal"
+    axis: tuple | None = eqx.field(static=True, default=None)
+    hint: int = eqx.field(static=True, default=0)
+
+    def size(self):
+        return {"fixed": 3, "revolute": 2, "universal": 1}[self.kind]
+
+    def residual(self, model, poses):
+        Ri = world_rotation(poses, self.i)
+        Rj = world_rotation(poses, self.j)
+        if self.kind == "fixed":
+            e = jnp.eye(3)
+            return jnp.stack(
+                [
+                    jnp.dot(Ri @ e[0], Rj @ e[1]),
+                    jnp.dot(Ri @ e[1], Rj @ e[2]),
+                    jnp.dot(Ri @ e[2], Rj @ e[0]),
+                ]
+            )
+        a = axis_of(model, self.axis)
+        b1, b2 = perpendicular_pair(a, self.hint)
+        if self.kind == "revolute":
+            return jnp.stack([jnp.dot(Ri @ a, Rj @ b1), jnp.dot(Ri @ a, Rj @ b2)])
+        # universal: cross axes b1 (on j) and b2 (on i) stay perpendicular.
+        return jnp.stack([jnp.dot(Ri @ b2, Rj @ b1)])
+
+
+class Distance(AbstractJoint):
+    """Two-force member with ball ends: design distance between two points is kept."""
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    key_i: str = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key_j: str = eqx.field(static=True)
+
+    def size(self):
+        return 1
+
+    def residual(self, model, poses):
+        L0 = jnp.sqrt(jnp.sum((model.points[self.key_i] - model.points[self.key_j]) ** 2))
+        d = world_point(model, poses, self.i, self.key_i) - world_point(
+            model, poses, self.j, self.key_j
+        )
+        return jnp.stack([(jnp.dot(d, d) - L0**2) / (2.0 * L0)])
+
+
+# --------------------------------------------------------------------------- elements
+
+
+class AbstractElement(eqx.Module):
+    """An elastic element: generalized deflections ``d(poses)`` and ``dV/dd``.
+
+    The residual collects ``-(dd/dq)^T dV/dd`` by one vector-Jacobian product over all
+    elements, so every element is conservative by construction unless its law is not a
+    gradient (none here is).
+    """
+
+    name: eqx.AbstractVar[str]
+
+    @abc.abstractmethod
+    def deflection(self, model: Model, poses: Poses) -> Float[Array, " k"]: ...
+
+    @abc.abstractmethod
+    def force(self, d: Float[Array, " k"]) -> Float[Array, " k"]: ...
+
+
+class Bushing(AbstractElement):
+    """6-DOF bushing between body ``i`` and body ``j`` at hardpoint ``key``.
+
+    The bushing frame has its local z along ``axis`` and is fixed to body ``j``.
+    Deflections: translation of ``i`` relative to ``j`` and the relative rotation vector,
+    both in the bushing frame. Per axis either a linear rate or a tabulated curve (force in N
+    against deflection in m, or moment in N*m against rad).
+    """
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key: str = eqx.field(static=True)
+    axis: tuple = eqx.field(static=True)
+    hint: int = eqx.field(static=True)
+    k: Float[Array, "3"]  # N/m, local x, y, z
+    kt: Float[Array, "3"]  # N*m/rad, about local x, y, z
+    curves: tuple  # six entries, Curve or None (x, y, z, rx, ry, rz)
+
+    def frame(self, model):
+        a = axis_of(model, self.axis)
+        b1, b2 = perpendicular_pair(a, self.hint)
+        return jnp.stack([b1, b2, a], axis=1)  # columns: local x, y, z
+
+    def deflection(self, model, poses):
+        B = self.frame(model)
+        Rj = world_rotation(poses, self.j)
+        Ri = world_rotation(poses, self.i)
+        d = world_point(model, poses, self.i, self.key) - world_point(
+            model, poses, self.j, self.key
+        )
+        trans = B.T @ (Rj.T @ d)
+        rot = B.T @ log_so3(Rj.T @ Ri)
+        return jnp.concatenate([trans, rot])
+
+    def force(self, d):
+        rates = jnp.concatenate([self.k, self.kt])
+        out = []
+        for n in range(6):
+            c = self.curves[n]
+            out.append(rates[n] * d[n] if c is None else c(d[n]))
+        return jnp.stack(out)
+
+
+def _length(model, poses, i, key_i, j, key_j):
+    d = world_point(model, poses, i, key_i) - world_point(model, poses, j, key_j)
+    return jnp.sqrt(jnp.dot(d, d))
+
+
+def _design_length(model, key_i, key_j):
+    return jnp.sqrt(jnp.sum((model.points[key_i] - model.points[key_j]) ** 2))
+
+
+class CoilSpring(AbstractElement):
+    """Coil spring between two points; compressive force ``preload + rate * compression``.
+
+    ``compression`` is the shortening from the design length (m). With a ``curve``, the
+    compressive force is ``curve(compression)`` instead (the curve carries the preload).
+    A spring given by free length has ``preload = rate * (free_length - design_length)``.
+    """
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    key_i: str = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key_j: str = eqx.field(static=True)
+    rate: Float[Array, ""]  # N/m
+    preload: Float[Array, ""]  # N at design length
+    curve: Curve | None
+    L_design: Float[Array, ""]  # m, design length (kept as a leaf so preload is explicit)
+
+    def deflection(self, model, poses):
+        return jnp.stack([_length(model, poses, self.i, self.key_i, self.j, self.key_j)])
+
+    def compressive_force(self, L):
+        c = self.L_design - L
+        if self.curve is not None:
+            return self.curve(c)
+        return self.preload + self.rate * c
+
+    def force(self, d):
+        return -self.compressive_force(d)
+
+
+class Stop(AbstractElement):
+    """One-sided bump or rebound stop acting along the line between two points.
+
+    Engages after ``clearance`` (m) of compression (bump) or extension (rebound) from the
+    design length, with a C1 onset of ``width`` (m). Force = ``rate * penetration`` or
+    ``curve(penetration)`` (N).
+    """
+
+    name: str = eqx.field(static=True)
+    i: int = eqx.field(static=True)
+    key_i: str = eqx.field(static=True)
+    j: int = eqx.field(static=True)
+    key_j: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)  # "bump" | "rebound"
+    clearance: Float[Array, ""]
+    width: Float[Array, ""]
+    rate: Float[Array, ""]
+    curve: Curve | None
+    L_design: Float[Array, ""]
+
+    def deflection(self, model, poses):
+        return jnp.stack([_length(model, poses, self.i, self.key_i, self.j, self.key_j)])
+
+    def stop_force(self, L):
+        travel = (self.L_design - L) if self.kind == "bump" else (L - self.L_design)
+        pen = smooth_ramp(travel - self.clearance, self.width)
+        return self.curve(pen) if self.curve is not None else self.rate * pen
+
+    def force(self, d):
+        f = self.stop_force(d[0])
+        # Bump stop pushes the ends apart (dV/dL < 0), rebound stop pulls them together.
+        return jnp.stack([-f if self.kind == "bump" else f])
+
+
+class TorsionBar(AbstractElement):
+    """Anti-roll bar: torsional rate between two halves turning about a common axis.
+
+    Each half's angle about ``axis`` is read from the rotation of its arm (from ``pivot`` to
+    ``arm`` hardpoint); the bar torque is ``rate * (angle_left - angle_right)``.
+    """
+
+    name: str = eqx.field(static=True)
+    left: int = eqx.field(static=True)
+    right: int = eqx.field(static=True)
+    arm_keys: tuple = eqx.field(static=True)  # ((pivot_l, arm_l), (pivot_r, arm_r))
+    axis: Float[Array, "3"]
+    rate: Float[Array, ""]  # N*m/rad
+
+    def _angle(self, model, poses, body, keys):
+        a = _unit(self.axis)
+        u0 = model.points[keys[1]] - model.points[keys[0]]
+        u0 = u0 - jnp.dot(u0, a) * a
+        u = poses.R[body] @ u0
+        return jnp.arctan2(jnp.dot(a, jnp.cross(u0, u)), jnp.dot(u0, u))
+
+    def deflection(self, model, poses):
+        tl = self._angle(model, poses, self.left, self.arm_keys[0])
+        tr = self._angle(model, poses, self.right, self.arm_keys[1])
+        return jnp.stack([tl - tr])
+
+    def force(self, d):
+        return self.rate * d
+
+
+class Steering(eqx.Module):
+    """Rack-and-pinion steering with its compliance, held at the steering wheel.
+
+    Hardy disc and torsion bar act in series between the held steering wheel and the
+    pinion; the torsion-bar torque ``T = k_col * (phi_sw - 2 pi u / pinion_ratio)``
+    (``u``: rack travel, m) is amplified by the EPS assist ``A(T)`` (both N*m) and the rack
+    feels ``F = 2 pi / pinion_ratio * (T + A(T))`` toward +y.
+    """
+
+    rack: int = eqx.field(static=True)
+    pinion_ratio: Float[Array, ""]  # m of rack travel per pinion revolution
+    hardy_disc_rate: Float[Array, ""]  # N*m/rad
+    torsion_bar_rate: Float[Array, ""]  # N*m/rad
+    boost: Curve | None  # assist torque (N*m) against torsion-bar torque (N*m), odd
+
+    @property
+    def column_rate(self):
+        return 1.0 / (1.0 / self.hardy_disc_rate + 1.0 / self.torsion_bar_rate)
+
+    def gain(self):
+        """Rack travel (m) per rad of steering-wheel angle with no load: p / (2 pi)."""
+        return self.pinion_ratio / (2.0 * jnp.pi)
+
+    def torsion_bar_torque(self, u, phi_sw):
+        return self.column_rate * (phi_sw - u / self.gain())
+
+    def rack_force(self, u, phi_sw):
+        T = self.torsion_bar_torque(u, phi_sw)
+        A = self.boost(T) if self.boost is not None else 0.0
+        return (T + A) / self.gain()
+
+
+class Wheel(eqx.Module):
+    """One wheel: its carrier body, loaded radius, static alignment and optional tyre."""
+
+    side: str = eqx.field(static=True)  # "left" | "right"
+    carrier: int = eqx.field(static=True)
+    center_key: str = eqx.field(static=True)
+    loaded_radius: Float[Array, ""]  # m, wheel centre to ground at design
+    toe: Float[Array, ""]  # rad at design, + toe-in
+    camber: Float[Array, ""]  # rad at design, + top outward
+    tyre_rate: Float[Array, ""] | None  # N/m; None: rigid, the driver acts on the centre
+
+    @property
+    def sign(self):
+        return -1.0 if self.side == "left" else 1.0
+
+    def spin_axis_design(self):
+        """Outboard wheel spin axis at design (global)."""
+        d, g = self.toe, self.camber
+        s_left = jnp.stack([-jnp.sin(d) * jnp.cos(g), -jnp.cos(d) * jnp.cos(g), -jnp.sin(g)])
+        return s_left if self.side == "left" else s_left * jnp.array([1.0, -1.0, 1.0])
+
+
+class Model(eqx.Module):
+    """A whole axle: left corner, right corner, one rack, optional anti-roll bar.
+
+    Built by :func:`jaxsusp.load` from a config, or directly for custom topologies.
+    """
+
+    points: dict  # str -> Float[Array, "3"] (m, design, global)
+    body_names: tuple = eqx.field(static=True)
+    body_ref: tuple = eqx.field(static=True)  # reference hardpoint key per body
+    joints: tuple
+    elements: tuple
+    steering: Steering
+    wheels: tuple  # (Wheel left, Wheel right)
+    info: tuple = eqx.field(static=True, default=())  # ((key, value), ...), hashable
+
+    def meta(self, key, default=None):
+        return dict(self.info).get(key, default)
+
+    @property
+    def n_bodies(self) -> int:
+        return len(self.body_names)
+
+    @property
+    def rack(self) -> int:
+        return self.steering.rack
+
+    def design_poses(self) -> Poses:
+        p = jnp.stack([self.points[k] for k in self.body_ref])
+        R = jnp.broadcast_to(jnp.eye(3), (self.n_bodies, 3, 3))
+        return Poses(p=p, R=R)
+
+    def element(self, name: str):
+        for e in self.elements:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def body(self, name: str) -> int:
+        return self.body_names.index(name)

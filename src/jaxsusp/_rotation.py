@@ -1,0 +1,83 @@
+"""Rotation helpers: exponential/log maps of SO(3) and the left Jacobian.
+
+Every function is smooth (with all derivatives finite) at the identity, which is where the
+solver evaluates them most: body poses are updated with rotation increments
+``R = exp(theta) @ R_ref`` and the compliance matrix is formed at ``theta = 0``.
+"""
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+# Below this squared angle the closed forms are replaced by Taylor series. The series are
+# truncated so that their error is below float64 resolution for every angle under the switch.
+_SMALL2 = 1e-6
+
+
+def skew(v: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """The matrix ``[v]x`` with ``[v]x @ w == cross(v, w)``."""
+    x, y, z = v[0], v[1], v[2]
+    zero = jnp.zeros_like(x)
+    return jnp.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
+
+
+def _safe_t2(t2):
+    # Double-where trick: the branch not taken must also have finite derivatives.
+    return jnp.where(t2 < _SMALL2, 1.0, t2)
+
+
+def _coeffs(theta):
+    """(sin t / t, (1 - cos t) / t^2, (t - sin t) / t^3) with t = |theta|."""
+    t2 = jnp.dot(theta, theta)
+    s2 = _safe_t2(t2)
+    t = jnp.sqrt(s2)
+    a_big = jnp.sin(t) / t
+    b_big = (1.0 - jnp.cos(t)) / s2
+    c_big = (t - jnp.sin(t)) / (s2 * t)
+    a_small = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+    b_small = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    c_small = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0
+    small = t2 < _SMALL2
+    return (
+        jnp.where(small, a_small, a_big),
+        jnp.where(small, b_small, b_big),
+        jnp.where(small, c_small, c_big),
+    )
+
+
+def exp_so3(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """Rotation matrix of the rotation vector ``theta`` (rad), Rodrigues' formula."""
+    a, b, _ = _coeffs(theta)
+    k = skew(theta)
+    return jnp.eye(3) + a * k + b * (k @ k)
+
+
+def left_jacobian(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """``J_l`` with ``omega = J_l(theta) @ dtheta/dt`` for ``R = exp(theta) @ R_ref``.
+
+    A dead moment ``M`` (fixed in the global frame) does the virtual work ``M . J_l dtheta``,
+    so its generalized force is ``J_l(theta).T @ M``.
+    """
+    _, b, c = _coeffs(theta)
+    k = skew(theta)
+    return jnp.eye(3) + b * k + c * (k @ k)
+
+
+def log_so3(R: Float[Array, "3 3"]) -> Float[Array, "3"]:
+    """Rotation vector of ``R`` (rad); valid for rotation angles below pi/2.
+
+    Elastic elements only ever see small rotations (bushing twist, bar twist), so the
+    branch through ``asin`` is enough and keeps every derivative smooth at the identity.
+    """
+    a = 0.5 * jnp.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s2 = jnp.dot(a, a)  # sin^2(t)
+    safe = _safe_t2(s2)
+    s = jnp.sqrt(safe)
+    ratio_big = jnp.arcsin(jnp.clip(s, 0.0, 1.0)) / s
+    # asin(s)/s = 1 + s^2/6 + 3 s^4/40 + ...
+    ratio_small = 1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0
+    return a * jnp.where(s2 < _SMALL2, ratio_small, ratio_big)
+
+
+def mirror_point(p):
+    """Mirror image in the vehicle centre plane (y -> -y)."""
+    return p * jnp.array([1.0, -1.0, 1.0])

@@ -1,0 +1,92 @@
+"""Newton's method with a backtracking line search, as an optimistix root finder.
+
+It plugs into ``optx.root_find`` so that the solution is differentiated with
+``optx.ImplicitAdjoint`` (the iterations are never differentiated).
+
+The line search tries a fixed ladder of step lengths at once (``vmap``), so the control
+flow is identical for every member of a batch. It accepts the longest step that satisfies
+Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``. Termination
+is on the residual itself: ``max|f| < atol`` with ``f`` in the solver's scaled units.
+"""
+
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import optimistix as optx
+from jaxtyping import Array, Float, Int
+
+
+class _NewtonState(eqx.Module):
+    f: Float[Array, " n"]
+    step_size: Float[Array, ""]
+    result: optx.RESULTS
+    steps: Int[Array, ""]
+
+
+class DampedNewton(optx.AbstractRootFinder):
+    """Newton with backtracking on ``|f|^2``.
+
+    **Arguments:**
+
+    - `atol`: convergence when ``max|f| < atol`` (``f`` is the scaled residual).
+    - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
+    - `ladder`: number of halvings tried by the line search.
+    """
+
+    rtol: float = 0.0
+    atol: float = 1e-10
+    norm: Any = optx.max_norm
+    ladder: int = 10
+
+    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
+        del options, aux_struct, tags
+        return _NewtonState(
+            f=jnp.full(f_struct.shape, jnp.inf, f_struct.dtype),
+            step_size=jnp.array(1.0, f_struct.dtype),
+            result=optx.RESULTS.successful,
+            steps=jnp.array(0),
+        )
+
+    def step(self, fn, y, args, options, state, tags):
+        del options, tags
+
+        def f_only(z):
+            return fn(z, args)[0]
+
+        fx, aux = fn(y, args)
+        J = jax.jacfwd(f_only)(y)
+        sol = lx.linear_solve(lx.MatrixLinearOperator(J), fx, lx.LU(), throw=False)
+        diff = sol.value
+        alphas = 0.5 ** jnp.arange(self.ladder + 1, dtype=y.dtype)
+        cands = y[None, :] - alphas[:, None] * diff[None, :]
+        fc = jax.vmap(f_only)(cands)
+        merit = jnp.sum(fc**2, axis=1)
+        merit = jnp.where(jnp.isfinite(merit), merit, jnp.inf)
+        m0 = jnp.sum(fx**2)
+        armijo = merit <= (1.0 - 2e-4 * alphas) * m0
+        k = jnp.where(jnp.any(armijo), jnp.argmax(armijo), jnp.argmin(merit))
+        new_y = cands[k]
+        f_new = fc[k]
+        finite = jnp.all(jnp.isfinite(new_y)) & jnp.all(jnp.isfinite(f_new))
+        result = optx.RESULTS.where(
+            sol.result == lx.RESULTS.successful,
+            optx.RESULTS.where(finite, optx.RESULTS.successful, optx.RESULTS.nonfinite),
+            optx.RESULTS.promote(sol.result),
+        )
+        new_y = jnp.where(finite, new_y, y)
+        new_state = _NewtonState(
+            f=f_new, step_size=alphas[k], result=result, steps=state.steps + 1
+        )
+        return new_y, new_state, aux
+
+    def terminate(self, fn, y, args, options, state, tags):
+        del fn, y, args, options, tags
+        failed = state.result != optx.RESULTS.successful
+        converged = self.norm(state.f) < self.atol
+        return failed | converged, state.result
+
+    def postprocess(self, fn, y, aux, args, options, state, tags, result):
+        return y, aux, {}

@@ -1,0 +1,106 @@
+"""Suspension templates and the config loader.
+
+A template names the hardpoints of a left corner and the bushings it has; the shared
+builder mirrors the corner, adds the rack and steering system and the optional anti-roll
+bar. ``TEMPLATES`` maps the config's ``template`` value to its :class:`TemplateSpec`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .._config import ConfigError, Section, read_toml
+from .._model import Model
+from . import double_wishbone, macpherson, multilink_5
+from ._builder import TemplateSpec, build_axle, distinct_check
+
+TEMPLATES: dict[str, TemplateSpec] = {
+    "double_wishbone": double_wishbone.SPEC,
+    "macpherson": macpherson.SPEC,
+    "multilink_5": multilink_5.SPEC,
+}
+
+TOP_LEVEL = (
+    "template",
+    "frame",
+    "mode",
+    "name",
+    "description",
+    "wheel",
+    "hardpoints",
+    "hardpoints_right",
+    "bushings",
+    "spring",
+    "bump_stop",
+    "rebound_stop",
+    "steering",
+    "arb",
+    "sweep",
+)
+
+
+def _hardpoints(sec: Section, spec: TemplateSpec, frame: str, side: str) -> dict:
+    allowed = spec.hardpoints + spec.optional_hardpoints
+    sec.check_keys(allowed, required=spec.hardpoints)
+    out = {}
+    for name in sec.data:
+        x, y, z = sec.vector(name)
+        if frame == "iso":
+            x, y = -x, -y
+        out[f"{side}.{name}"] = (x, y, z)
+    return out
+
+
+def load_config(cfg: Section, mode: str | None = None) -> Model:
+    """Build a model from a parsed config (see :func:`load`)."""
+    file = cfg.file
+    cfg.check_keys(TOP_LEVEL, required=("template", "hardpoints", "wheel", "spring", "steering"))
+    template = cfg.string("template", choices=tuple(TEMPLATES))
+    spec = TEMPLATES[template]
+    frame = cfg.string("frame", default="adams", choices=("adams", "iso"))
+    mode = mode or cfg.string("mode", default="elastokinematic", choices=("elastokinematic", "kinematic"))
+    if mode not in ("elastokinematic", "kinematic"):
+        raise ConfigError(f"{file}: mode: expected 'elastokinematic' or 'kinematic', got {mode!r}")
+    cfg.string("name", default="-")
+    cfg.string("description", default="-")
+
+    pts = _hardpoints(cfg.table("hardpoints", required=True), spec, frame, "L")
+    wc = pts["L.wheel_center"]
+    if wc[1] >= 0:
+        raise ConfigError(
+            f"{file}: [hardpoints] wheel_center: the left wheel must have y < 0 in the Adams "
+            f"frame (x rearward, y right), got y = {wc[1]:g} mm; for ISO coordinates set "
+            "frame = \"iso\""
+        )
+    distinct_check(file, spec, pts)
+    right = cfg.table("hardpoints_right")
+    if right is not None:
+        rp = _hardpoints(right, spec, frame, "R")
+        if set(k[2:] for k in rp) != set(k[2:] for k in pts):
+            raise ConfigError(
+                f"{file}: [hardpoints_right]: must list the same points as [hardpoints]"
+            )
+        mirrored = {f"L.{k[2:]}": (x, -y, z) for k, (x, y, z) in rp.items()}
+        distinct_check(file, spec, mirrored, table="hardpoints_right")
+    else:
+        rp = {f"R.{k[2:]}": (x, -y, z) for k, (x, y, z) in pts.items()}
+    bsec = cfg.table("bushings")
+    if bsec is not None:
+        bsec.check_keys(spec.bushings)
+    return build_axle(cfg, spec, {**pts, **rp}, mode, file)
+
+
+def load(path, *, mode: str | None = None) -> Model:
+    """Load an axle model from a TOML config.
+
+    **Arguments:**
+
+    - `path`: the config file (SPEC section 8 format; see ``configs/`` for examples).
+    - `mode`: override the config's ``mode`` (``"elastokinematic"`` or ``"kinematic"``).
+
+    **Returns:** a :class:`jaxsusp.Model`.
+
+    **Raises:** :class:`jaxsusp.ConfigError` naming the file and key for any invalid entry.
+    """
+    cfg = read_toml(Path(path))
+    return load_config(cfg, mode=mode)

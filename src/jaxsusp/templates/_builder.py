@@ -1,0 +1,350 @@
+"""Shared assembly of an axle from a validated config: corners, rack, steering, ARB.
+
+A template describes one (left) corner with :class:`CornerBuilder`; this module mirrors it,
+adds the rack and steering system and the optional anti-roll bar, and returns a
+:class:`jaxsusp.Model`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax.numpy as jnp
+import numpy as np
+
+from .._config import DEG, ConfigError, Section
+from .._curves import Curve
+from .._model import (
+    CHASSIS,
+    Bushing,
+    CoilSpring,
+    Distance,
+    Inline,
+    Model,
+    Orientation,
+    Spherical,
+    Steering,
+    Stop,
+    TorsionBar,
+    Wheel,
+    least_aligned_axis,
+)
+
+MM = 1e-3
+RATE_T = 1e3  # N/mm -> N/m
+RATE_R = 1e-3 / DEG  # N*mm/deg -> N*m/rad
+
+
+@dataclass
+class TemplateSpec:
+    name: str
+    hardpoints: tuple  # required left-side hardpoints
+    optional_hardpoints: tuple
+    bushings: tuple  # bushing names of one corner
+    distinct: tuple  # pairs of hardpoints that must not coincide
+    corner: callable  # corner(builder, side) -> None
+    lower_arm: str  # body carrying arb_link_lower
+    doc: dict = field(default_factory=dict)  # hardpoint -> meaning
+
+
+class AxleBuilder:
+    """Collects points, bodies, joints and elements while a template describes a corner."""
+
+    def __init__(self, cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str):
+        self.cfg = cfg
+        self.spec = spec
+        self.mode = mode
+        self.points: dict = {}
+        for key, xyz in points_mm.items():
+            self.points[key] = np.asarray(xyz, float) * MM
+        self.bodies: list = []
+        self.refs: list = []
+        self.joints: list = []
+        self.elements: list = []
+        self.side = "L"
+
+    # -- naming
+    def k(self, name: str) -> str:
+        return f"{self.side}.{name}"
+
+    def has_point(self, name: str) -> bool:
+        return self.k(name) in self.points
+
+    def body(self, name: str, ref: str) -> int:
+        self.bodies.append(self.k(name))
+        self.refs.append(self.k(ref))
+        return len(self.bodies) - 1
+
+    def axis(self, a: str, b: str) -> tuple:
+        return (self.k(a), self.k(b))
+
+    def _axis_vec(self, axis) -> np.ndarray:
+        if isinstance(axis[0], str):
+            v = self.points[axis[1]] - self.points[axis[0]]
+        else:
+            v = np.asarray(axis, float)
+        return v / np.linalg.norm(v)
+
+    # -- joints
+    def spherical(self, name, i, j, point):
+        self.joints.append(Spherical(name=self.k(name), i=i, j=j, key=self.k(point)))
+
+    def distance(self, name, i, pi, j, pj):
+        self.joints.append(Distance(name=self.k(name), i=i, key_i=self.k(pi), j=j, key_j=self.k(pj)))
+
+    def translational(self, name, i, j, point, axis):
+        h = least_aligned_axis(self._axis_vec(axis))
+        self.joints.append(Inline(name=self.k(name), i=i, j=j, key=self.k(point), axis=axis, hint=h))
+        self.joints.append(Orientation(name=self.k(name) + ":orient", i=i, j=j, kind="fixed"))
+
+    # -- elements
+    def bushing(self, name, body, point, axis, kinematic: str, kin_axis=None):
+        """A bushing to the chassis at ``point``; ``kinematic`` names its rigid replacement.
+
+        ``kinematic``: ``"spherical"``; ``"inline"`` (the point may slide along
+        ``kin_axis`` only: second pivot of an arm); ``"universal"`` (spherical with the spin
+        about ``kin_axis`` locked: inner end of a link).
+        """
+        sec = self.cfg.table("bushings", required=self.mode != "kinematic")
+        b = sec.table(name, required=self.mode != "kinematic") if sec is not None else None
+        rigid = self.mode == "kinematic" or (b is not None and b.boolean("rigid", False))
+        if b is not None:
+            _check_bushing(b)
+        if b is not None and b.has("axis"):
+            v = np.asarray(b.vector("axis"), float)
+            if np.linalg.norm(v) == 0:
+                raise b.error("axis", "must not be the zero vector")
+            v = self.cfg_frame_vec(v)
+            if self.side == "R":
+                v = v * np.array([1.0, -1.0, 1.0])
+            axis = tuple(float(x) for x in v / np.linalg.norm(v))
+        if rigid:
+            if kinematic != "inline":
+                self.spherical(name, body, CHASSIS, point)
+            if kinematic == "inline":
+                h = least_aligned_axis(self._axis_vec(kin_axis))
+                self.joints.append(
+                    Inline(name=self.k(name), i=body, j=CHASSIS, key=self.k(point), axis=kin_axis, hint=h)
+                )
+            elif kinematic == "universal":
+                h = least_aligned_axis(self._axis_vec(kin_axis))
+                self.joints.append(
+                    Orientation(
+                        name=self.k(name) + ":spin", i=body, j=CHASSIS, kind="universal",
+                        axis=kin_axis, hint=h,
+                    )
+                )
+            return
+        k = np.asarray(b.vector("stiffness", positive=True)) * RATE_T
+        kt = np.asarray(b.vector("torsional", nonneg=True)) * RATE_R
+        curves = []
+        for n, ax in enumerate(("x", "y", "z", "rx", "ry", "rz")):
+            key = f"curve_{ax}"
+            if b.has(key):
+                xs, ys = b.curve(key, x_name="deflection", y_name="force")
+                sx = MM if n < 3 else DEG
+                sy = 1.0 if n < 3 else MM
+                curves.append(Curve(jnp.asarray(xs) * sx, jnp.asarray(ys) * sy))
+            else:
+                curves.append(None)
+        h = least_aligned_axis(self._axis_vec(axis))
+        self.elements.append(
+            Bushing(
+                name=self.k(name), i=body, j=CHASSIS, key=self.k(point), axis=axis, hint=h,
+                k=jnp.asarray(k), kt=jnp.asarray(kt), curves=tuple(curves),
+            )
+        )
+
+    def cfg_frame_vec(self, v):
+        return v * np.array([-1.0, -1.0, 1.0]) if self.cfg.data.get("frame") == "iso" else v
+
+    def spring_and_stops(self, lower_body, upper_body=CHASSIS):
+        """Coil spring between spring_lower and spring_upper; stops along the damper."""
+        sec = self.cfg.table("spring", required=True)
+        sec.check_keys(("rate", "preload", "free_length", "curve"))
+        lo, up = self.k("spring_lower"), self.k("spring_upper")
+        L = float(np.linalg.norm(self.points[lo] - self.points[up]))
+        curve = None
+        rate = 0.0
+        preload = 0.0
+        if sec.has("curve"):
+            for other in ("rate", "preload", "free_length"):
+                if sec.has(other):
+                    raise sec.error(other, "give either curve or rate with preload/free_length")
+            xs, ys = sec.curve("curve", x_name="compression_mm", y_name="force_N")
+            curve = Curve(jnp.asarray(xs) * MM, jnp.asarray(ys))
+        else:
+            rate = sec.number("rate", positive=True) * RATE_T
+            if sec.has("preload") == sec.has("free_length"):
+                raise sec.error(None, "give exactly one of preload (N) or free_length (mm)")
+            if sec.has("preload"):
+                preload = sec.number("preload")
+            else:
+                free = sec.number("free_length", positive=True) * MM
+                preload = rate * (free - L)
+        self.elements.append(
+            CoilSpring(
+                name=self.k("spring"), i=lower_body, key_i=lo, j=upper_body, key_j=up,
+                rate=jnp.asarray(rate), preload=jnp.asarray(preload), curve=curve,
+                L_design=jnp.asarray(L),
+            )
+        )
+        dl = "damper_lower" if self.has_point("damper_lower") else "spring_lower"
+        du = "damper_upper" if self.has_point("damper_upper") else "spring_upper"
+        self.stops(lower_body, dl, upper_body, du)
+
+    def stops(self, lower_body, lower_key, upper_body, upper_key):
+        lo, up = self.k(lower_key), self.k(upper_key)
+        L = float(np.linalg.norm(self.points[lo] - self.points[up]))
+        for kind in ("bump", "rebound"):
+            sec = self.cfg.table(f"{kind}_stop")
+            if sec is None:
+                continue
+            sec.check_keys(("clearance", "rate", "curve", "smoothing"), required=("clearance",))
+            clearance = sec.number("clearance", min=0.0) * MM
+            width = sec.number("smoothing", default=1.0, min=0.0) * MM
+            curve = None
+            rate = 0.0
+            if sec.has("curve") == sec.has("rate"):
+                raise sec.error(None, "give exactly one of rate (N/mm) or curve")
+            if sec.has("curve"):
+                xs, ys = sec.curve("curve", x_name="penetration_mm", y_name="force_N")
+                curve = Curve(jnp.asarray(xs) * MM, jnp.asarray(ys))
+            else:
+                rate = sec.number("rate", positive=True) * RATE_T
+            self.elements.append(
+                Stop(
+                    name=self.k(f"{kind}_stop"), i=lower_body, key_i=lo, j=upper_body,
+                    key_j=up, kind=kind, clearance=jnp.asarray(clearance),
+                    width=jnp.asarray(width), rate=jnp.asarray(rate), curve=curve,
+                    L_design=jnp.asarray(L),
+                )
+            )
+
+
+def _check_bushing(b: Section):
+    b.check_keys(
+        ("stiffness", "torsional", "axis", "rigid")
+        + tuple(f"curve_{a}" for a in ("x", "y", "z", "rx", "ry", "rz"))
+    )
+    if not b.boolean("rigid", False):
+        for key in ("stiffness", "torsional"):
+            if not b.has(key):
+                raise b.error(key, "missing (required unless rigid = true)")
+
+
+def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, file: str) -> Model:
+    b = AxleBuilder(cfg, spec, points_mm, mode)
+    carriers = []
+    for side in ("L", "R"):
+        b.side = side
+        carriers.append(spec.corner(b, side))
+    # Rack: a body translating along y, with the tie rods' inner points on it.
+    b.side = "C"
+    rack_center = 0.5 * (b.points["L.tierod_inner"] + b.points["R.tierod_inner"])
+    b.points["rack_center"] = rack_center
+    b.bodies.append("rack")
+    b.refs.append("rack_center")
+    rack = len(b.bodies) - 1
+    b.joints.append(Inline(name="rack:inline", i=rack, j=CHASSIS, key="rack_center", axis=(0.0, 1.0, 0.0), hint=0))
+    b.joints.append(Orientation(name="rack:orient", i=rack, j=CHASSIS, kind="fixed"))
+    for side in ("L", "R"):
+        b.side = side
+        b.distance("tierod", carriers[side == "R"], "tierod_outer", rack, "tierod_inner")
+    steering = _steering(cfg, rack)
+    _arb(cfg, b, spec)
+
+    wsec = cfg.table("wheel", required=True)
+    wsec.check_keys(("loaded_radius", "toe", "camber", "tyre_vertical_rate"), required=("loaded_radius",))
+    R0 = wsec.number("loaded_radius", positive=True) * MM
+    toe = wsec.number("toe", default=0.0) * DEG
+    camber = wsec.number("camber", default=0.0) * DEG
+    tyre = None
+    if wsec.has("tyre_vertical_rate"):
+        tyre = jnp.asarray(wsec.number("tyre_vertical_rate", positive=True) * RATE_T)
+    wheels = tuple(
+        Wheel(
+            side=side, carrier=carriers[n], center_key=f"{s}.wheel_center",
+            loaded_radius=jnp.asarray(R0), toe=jnp.asarray(toe), camber=jnp.asarray(camber),
+            tyre_rate=tyre,
+        )
+        for n, (side, s) in enumerate((("left", "L"), ("right", "R")))
+    )
+    points = {k: jnp.asarray(v) for k, v in b.points.items()}
+    return Model(
+        points=points,
+        body_names=tuple(b.bodies),
+        body_ref=tuple(b.refs),
+        joints=tuple(b.joints),
+        elements=tuple(b.elements),
+        steering=steering,
+        wheels=wheels,
+        info=(("template", spec.name), ("mode", mode), ("file", file)),
+    )
+
+
+def _steering(cfg: Section, rack: int) -> Steering:
+    sec = cfg.table("steering", required=True)
+    sec.check_keys(
+        ("pinion_ratio", "hardy_disc_rate", "torsion_bar_rate", "boost"),
+        required=("pinion_ratio", "hardy_disc_rate", "torsion_bar_rate"),
+    )
+    p = sec.number("pinion_ratio", positive=True) * MM
+    hd = sec.number("hardy_disc_rate", positive=True) * RATE_R
+    tb = sec.number("torsion_bar_rate", positive=True) * RATE_R
+    boost = None
+    if sec.has("boost"):
+        xs, ys = sec.curve("boost", x_name="torsion_bar_torque_Nm", y_name="assist_Nm")
+        if xs[0] != 0.0 or ys[0] != 0.0:
+            raise sec.error("boost", "the first row must be [0.0, 0.0] (assist is odd in torque)")
+        # Odd extension through zero, so the curve is C1 there.
+        X = [-x for x in xs[:0:-1]] + xs
+        Y = [-y for y in ys[:0:-1]] + ys
+        boost = Curve(jnp.asarray(X), jnp.asarray(Y))
+    return Steering(
+        rack=rack, pinion_ratio=jnp.asarray(p), hardy_disc_rate=jnp.asarray(hd),
+        torsion_bar_rate=jnp.asarray(tb), boost=boost,
+    )
+
+
+def _arb(cfg: Section, b: AxleBuilder, spec: TemplateSpec):
+    sec = cfg.table("arb")
+    if sec is None:
+        return
+    sec.check_keys(("rate",), required=("rate",))
+    rate = sec.number("rate", positive=True) * RATE_R
+    for name in ("arb_link_lower", "arb_link_upper", "arb_pivot"):
+        if f"L.{name}" not in b.points:
+            raise ConfigError(f"{cfg.file}: [hardpoints] {name}: missing (required with [arb])")
+    halves = []
+    for side in ("L", "R"):
+        b.side = side
+        half = b.body("arb", "arb_pivot")
+        halves.append(half)
+        b.spherical("arb_pivot", half, CHASSIS, "arb_pivot")
+        b.joints.append(
+            Orientation(name=b.k("arb_pivot:axis"), i=half, j=CHASSIS, kind="revolute", axis=(0.0, 1.0, 0.0), hint=0)
+        )
+        lower = b.bodies.index(b.k(spec.lower_arm))
+        b.distance("arb_drop_link", lower, "arb_link_lower", half, "arb_link_upper")
+    b.elements.append(
+        TorsionBar(
+            name="arb", left=halves[0], right=halves[1],
+            arm_keys=(("L.arb_pivot", "L.arb_link_upper"), ("R.arb_pivot", "R.arb_link_upper")),
+            axis=jnp.array([0.0, 1.0, 0.0]), rate=jnp.asarray(rate),
+        )
+    )
+
+
+def distinct_check(file, spec: TemplateSpec, points_mm: dict, table="hardpoints"):
+    for a, c in spec.distinct:
+        pa, pc = points_mm.get(f"L.{a}"), points_mm.get(f"L.{c}")
+        if pa is None or pc is None:
+            continue
+        d = math.dist(pa, pc)
+        if d < 1.0:
+            raise ConfigError(
+                f"{file}: [{table}] {a} and {c} coincide ({d:.3g} mm apart); "
+                "these points define a joint or link and must be distinct"
+            )
