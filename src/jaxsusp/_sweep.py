@@ -17,6 +17,8 @@ from ._compliance import compliance_matrix
 from ._equilibrium import Drivers, EquilibriumError, Loads, _solve, failure_message
 from ._model import Model
 
+RAMP_STEPS = 5  # continuation steps from design to the first point of a sweep
+
 
 class SweepResult(eqx.Module):
     """Per-step results of a sweep (leading axis: step).
@@ -37,8 +39,15 @@ class SweepResult(eqx.Module):
 
 @eqx.filter_jit
 def _sweep(model: Model, drivers: Drivers, loads: Loads, max_steps: int):
+    # Walk from design to the first operating point in a few continuation steps.
     first = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
-    s0 = _solve(model, first[0], first[1], None, max_steps)
+    s0 = _solve(model, *jax.tree_util.tree_map(lambda x: 0.0 * x, first), None, max_steps)
+
+    def ramp(prev, frac):
+        d, lo = jax.tree_util.tree_map(lambda x: frac * x, first)
+        return _solve(model, d, lo, prev, max_steps), None
+
+    s0, _ = jax.lax.scan(ramp, s0, jnp.linspace(0.2, 1.0, RAMP_STEPS))
 
     def step(prev, xs):
         d, lo = xs
