@@ -40,8 +40,14 @@ def build(springs):
             points[b] = jnp.asarray(WC[side] + r + 0.2 * d)  # chassis end along the spring
             elements.append(
                 CoilSpring(
-                    name=f"{side}.s{n}", i=len(bodies) - 1, key_i=a, j=CHASSIS, key_j=b,
-                    rate=jnp.asarray(k), preload=jnp.asarray(0.0), curve=None,
+                    name=f"{side}.s{n}",
+                    i=len(bodies) - 1,
+                    key_i=a,
+                    j=CHASSIS,
+                    key_j=b,
+                    rate=jnp.asarray(k),
+                    preload=jnp.asarray(0.0),
+                    curve=None,
                     L_design=jnp.asarray(0.2),
                 )
             )
@@ -53,16 +59,33 @@ def build(springs):
         Orientation(name="rack:o", i=rack, j=CHASSIS, kind="fixed"),
     )
     steering = Steering(
-        rack=rack, pinion_ratio=jnp.asarray(0.05), hardy_disc_rate=jnp.asarray(1000.0),
-        torsion_bar_rate=jnp.asarray(200.0), boost=None,
+        rack=rack,
+        pinion_ratio=jnp.asarray(0.05),
+        hardy_disc_rate=jnp.asarray(1000.0),
+        torsion_bar_rate=jnp.asarray(200.0),
+        boost=None,
     )
     wheels = tuple(
-        Wheel(side=s, carrier=i, center_key=f"{k}.wheel_center", loaded_radius=jnp.asarray(0.3136),
-              toe=jnp.asarray(0.0), camber=jnp.asarray(0.0), tyre_rate=None)
+        Wheel(
+            side=s,
+            carrier=i,
+            center_key=f"{k}.wheel_center",
+            loaded_radius=jnp.asarray(0.3136),
+            toe=jnp.asarray(0.0),
+            camber=jnp.asarray(0.0),
+            tyre_rate=None,
+        )
         for i, (s, k) in enumerate((("left", "L"), ("right", "R")))
     )
-    return Model(points=points, body_names=tuple(bodies), body_ref=tuple(refs), joints=joints,
-                 elements=tuple(elements), steering=steering, wheels=wheels)
+    return Model(
+        points=points,
+        body_names=tuple(bodies),
+        body_ref=tuple(refs),
+        joints=joints,
+        elements=tuple(elements),
+        steering=steering,
+        wheels=wheels,
+    )
 
 
 def stiffness(springs):
@@ -119,10 +142,16 @@ def test_toe_neutral_point_of_lateral_springs():
     # springs in x and z at y = 0 carry the remaining DOFs without touching y, rx, rz.
     k0 = 2e5
     a, b, h = -0.04, 0.11, 0.09
-    lateral = [([a, 0.0, h], [0, 1, 0], k0), ([a, 0.0, -h], [0, 1, 0], k0),
-               ([b, 0.0, 0.0], [0, 1, 0], 2 * k0)]
-    others = [([0.0, 0.0, 0.1], [1, 0, 0], k0), ([0.0, 0.0, -0.1], [1, 0, 0], k0),
-              ([0.05, 0.0, 0.0], [0, 0, 1], k0)]
+    lateral = [
+        ([a, 0.0, h], [0, 1, 0], k0),
+        ([a, 0.0, -h], [0, 1, 0], k0),
+        ([b, 0.0, 0.0], [0, 1, 0], 2 * k0),
+    ]
+    others = [
+        ([0.0, 0.0, 0.1], [1, 0, 0], k0),
+        ([0.0, 0.0, -0.1], [1, 0, 0], k0),
+        ([0.05, 0.0, 0.0], [0, 0, 1], k0),
+    ]
     springs = [(np.asarray(r), _unit(d), k) for r, d, k in lateral + others]
     model = build(springs)
     state = jaxsusp.solve(model)

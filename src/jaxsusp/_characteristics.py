@@ -22,6 +22,7 @@ the wheel-carrier motion caused by a rack force (column 14 of ``C``). Toe and ca
 from the wheel's spin axis.
 """
 
+import equinox as eqx
 import jax.numpy as jnp
 
 from ._compliance import compliance_matrix, mirrored
@@ -87,6 +88,7 @@ def _alignment(model: Model, state: State, i: int):
     return toe * RAD2DEG, camber * RAD2DEG
 
 
+@eqx.filter_jit
 def characteristics(model: Model, state: State, C=None) -> dict:
     """All characteristic values at ``state``, per side and for the rack.
 
@@ -107,11 +109,7 @@ def characteristics(model: Model, state: State, C=None) -> dict:
         Cs = C if side == "left" else mirrored(C)
         wc = state.poses.p[w.carrier]
         z0 = model.points[w.center_key][2]
-        wf = state.drivers.wheel_force
-        R = loaded_radius(
-            model, i, wc[2], state.drivers.wheel_travel[i] * MM,
-            force=None if wf is None else wf[i],
-        )
+        R = loaded_radius(model, i, state.vertical_force[i])
         vals = steering_axis_values(Cs, R)
         vals["toe_deg"], vals["camber_deg"] = _alignment(model, state, i)
         vals["wheel_center_x_mm"] = wc[0] / MM

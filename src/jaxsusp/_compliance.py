@@ -11,6 +11,7 @@ taken with ``jax.jacfwd`` at the converged state, and ``C = -E^T A^{-1} E / F0``
 picks the generalized-force rows of the wheel carriers and the rack.
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -33,6 +34,7 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
     return jax.jacfwd(lambda y: residual_released(model, state, y))(y0)
 
 
+@eqx.filter_jit
 def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
     A = tangent(model, state)

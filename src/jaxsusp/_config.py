@@ -7,8 +7,9 @@ converted from user units (mm, N, N/mm, N*mm/deg, deg) to SI here, once.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 DEG = math.pi / 180.0
 
@@ -96,8 +97,10 @@ class Section:
     def curve(self, key, *, x_name="x", y_name="y"):
         """A table [[x, y], ...] with strictly increasing x, at least 2 rows."""
         v = self.data[key]
-        if not isinstance(v, list) or len(v) < 2 or not all(
-            isinstance(r, list) and len(r) == 2 for r in v
+        if (
+            not isinstance(v, list)
+            or len(v) < 2
+            or not all(isinstance(r, list) and len(r) == 2 for r in v)
         ):
             raise self.error(key, f"expected a table [[{x_name}, {y_name}], ...] of >= 2 rows")
         xs = [_number(self, key, r[0]) for r in v]

@@ -1,4 +1,4 @@
-"""Force-deflection characteristics: C1 tabulated curves and smoothed one-sided onsets."""
+"""Force-deflection characteristics: C2 tabulated curves and smoothed one-sided onsets."""
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -6,11 +6,14 @@ from jaxtyping import Array, Float
 
 
 class Curve(eqx.Module):
-    """A tabulated characteristic ``y(x)``, C1 by cubic Hermite interpolation.
+    """A tabulated characteristic ``y(x)``: natural cubic spline, C2, linear beyond the ends.
 
-    Slopes at the knots are the weighted three-point (non-uniform Catmull-Rom) estimates;
-    beyond the table the curve continues linearly with the end slopes. Both ``x`` and ``y``
-    are differentiable leaves.
+    C2 (not just C1) matters here: the compliance matrix is a first derivative of the
+    forces, and its sensitivities a second, so a curve with a jump in curvature would put a
+    jump into C and into every gradient of a characteristic value. With natural end
+    conditions the linear extrapolation joins with matching slope and zero curvature, and
+    odd data (such as an EPS boost curve mirrored through zero) give an odd spline with zero
+    curvature at the origin. Both ``x`` and ``y`` are differentiable leaves.
 
     **Arguments:**
 
@@ -21,39 +24,52 @@ class Curve(eqx.Module):
     x: Float[Array, " n"]
     y: Float[Array, " n"]
 
-    def slopes(self):
+    def second_derivatives(self):
         x, y = self.x, self.y
-        d = (y[1:] - y[:-1]) / (x[1:] - x[:-1])
+        n = x.shape[0]
+        if n < 3:
+            return jnp.zeros_like(y)
         h = x[1:] - x[:-1]
-        interior = (h[1:] * d[:-1] + h[:-1] * d[1:]) / (h[1:] + h[:-1])
-        return jnp.concatenate([d[:1], interior, d[-1:]])
+        d = (y[1:] - y[:-1]) / h
+        rhs = 6.0 * (d[1:] - d[:-1])
+        main = 2.0 * (h[:-1] + h[1:])
+        A = jnp.diag(main) + jnp.diag(h[1:-1], 1) + jnp.diag(h[1:-1], -1)
+        inner = jnp.linalg.solve(A, rhs)
+        z = jnp.zeros((1,), y.dtype)
+        return jnp.concatenate([z, inner, z])
 
     def __call__(self, q):
         x, y = self.x, self.y
-        m = self.slopes()
+        M = self.second_derivatives()
         n = x.shape[0]
         i = jnp.clip(jnp.searchsorted(x, q, side="right") - 1, 0, n - 2)
         x0, x1 = x[i], x[i + 1]
         h = x1 - x0
-        t = (q - x0) / h
-        t2, t3 = t * t, t * t * t
-        h00 = 2 * t3 - 3 * t2 + 1
-        h10 = t3 - 2 * t2 + t
-        h01 = -2 * t3 + 3 * t2
-        h11 = t3 - t2
-        inside = h00 * y[i] + h10 * h * m[i] + h01 * y[i + 1] + h11 * h * m[i + 1]
-        below = y[0] + m[0] * (q - x[0])
-        above = y[-1] + m[-1] * (q - x[-1])
+        a, b = x1 - q, q - x0
+        inside = (
+            M[i] * a**3 / (6 * h)
+            + M[i + 1] * b**3 / (6 * h)
+            + (y[i] / h - M[i] * h / 6) * a
+            + (y[i + 1] / h - M[i + 1] * h / 6) * b
+        )
+        h0, h1 = x[1] - x[0], x[-1] - x[-2]
+        s0 = (y[1] - y[0]) / h0 - h0 * M[1] / 6
+        s1 = (y[-1] - y[-2]) / h1 + h1 * M[-2] / 6
+        below = y[0] + s0 * (q - x[0])
+        above = y[-1] + s1 * (q - x[-1])
         return jnp.where(q < x[0], below, jnp.where(q > x[-1], above, inside))
 
 
 def smooth_ramp(x, width):
-    """``max(x, 0)`` with a C1 quadratic blend over ``|x| < width / 2``.
+    """``max(x, 0)`` with a C2 blend over ``|x| < width / 2``.
 
-    ``width = 0`` gives the sharp ramp. Used for the onset of bump and rebound stops.
+    Inside the blend the slope rises as the smoothstep ``3u^2 - 2u^3`` of
+    ``u = (x + width/2) / width``, so value, slope and curvature are continuous at both
+    ends. ``width = 0`` gives the sharp ramp. Used for the onset of bump and rebound stops.
     """
     half = 0.5 * width
     safe_w = jnp.where(width > 0, width, 1.0)
-    blend = (x + half) ** 2 / (2.0 * safe_w)
+    u = jnp.clip((x + half) / safe_w, 0.0, 1.0)
+    blend = safe_w * (u**3 - 0.5 * u**4)
     smooth = jnp.where(x <= -half, 0.0, jnp.where(x >= half, x, blend))
     return jnp.where(width > 0, smooth, jnp.maximum(x, 0.0))

@@ -6,13 +6,16 @@ Unknowns (the solver's vector ``y``), with their internal scaling:
   global axes), so a pose is ``p = p_ref + dp``, ``R = exp(theta) @ R_ref``;
 - per joint equation, a multiplier ``lambda / K0`` (``K0 = 1e5`` N/m), so its reaction
   is ``-J^T lambda``;
-- per wheel without a tyre, the jack force ``F_up / F0`` (``F0 = K0 * 1 m``) that holds
-  the wheel centre at the prescribed height;
-- with rack travel prescribed, the steering-wheel angle (rad) that produces it.
+- per wheel, the upward vertical force ``F_up / F0`` (``F0 = K0 * 1 m``) at the wheel
+  centre: the jack's, or the tyre's when the wheel has a tyre rate;
+- the held steering-wheel angle (rad).
 
 Rows of the residual: generalized forces divided by ``F0`` (6 per body), joint equations
-(m, angles times 1 m), the wheel-centre height drivers and the rack-travel driver (m).
-Convergence is ``max|f| < 1e-10``: forces within 1e-5 N, joints and drivers within 1e-10 m.
+(m, angles times 1 m), one vertical driver row per wheel and one steering driver row. The
+driver rows choose, by 0/1 weights held as data (so one compiled solver serves every load
+case): wheel height (``z_wc - z_0``; with a tyre, the pad height ``z_wc - z_0 + F_up/k_t``)
+or vertical force; rack travel or steering-wheel angle. Convergence is ``max|f| < 1e-12``:
+forces within 1e-7 N, joints and drivers within 1e-12 m.
 
 After each solve the increments are folded into the poses (``State.poses``); the next solve
 (continuation) and the compliance matrix start from there with zero increments.
@@ -26,13 +29,23 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._model import Model, Poses
+from ._model import (
+    BATCHED_ELEMENTS,
+    BATCHED_JOINTS,
+    Model,
+    Poses,
+    batch_deflection,
+    batch_force,
+    batch_residual,
+    extended,
+    grouped,
+)
 from ._rotation import exp_so3, left_jacobian
 from ._solver import DampedNewton
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
-ATOL = 1e-10
+ATOL = 1e-12
 MM = 1e-3
 DEG = jnp.pi / 180.0
 
@@ -65,19 +78,30 @@ class Loads(eqx.Module):
 
 
 class Drivers(eqx.Module):
-    """Prescribed motions (user units).
+    """Prescribed motions and forces (user units), all data, so one compiled solve fits all.
 
-    ``wheel_travel`` (mm, + bump) moves each wheel centre, or each tyre's ground pad when the
-    wheel has a tyre rate. With ``wheel_force`` (2,) (N, upward) the wheels are instead free
-    vertically and carry that force at the wheel centre (``wheel_travel`` is then ignored).
-    ``steer`` is the rack travel (mm, + toward +y) when ``steer_by`` is ``"rack"``, or the
-    held steering-wheel angle (deg) when it is ``"wheel"``.
+    - ``wheel_travel`` (2,) mm, + bump: wheel-centre travel, or the tyre pad's when the wheel
+      has a tyre rate. Used where ``force_mode`` is 0.
+    - ``wheel_force`` (2,) N, upward at the wheel centre. Used where ``force_mode`` is 1 (the
+      wheel is then free vertically under this force).
+    - ``steer``: rack travel (mm, + toward +y) where ``steer_mode`` is 1, or the held
+      steering-wheel angle (deg) where it is 0.
     """
 
-    wheel_travel: Float[Array, "2"]
+    wheel_travel: Float[Array, 2]
     steer: Float[Array, ""]
-    steer_by: str = eqx.field(static=True, default="rack")
-    wheel_force: Float[Array, "2"] | None = None
+    wheel_force: Float[Array, 2]
+    force_mode: Float[Array, 2]
+    steer_mode: Float[Array, ""]
+
+    def __init__(
+        self, wheel_travel=(0.0, 0.0), steer=0.0, *, wheel_force=None, steering_wheel=False
+    ):
+        self.wheel_travel = jnp.asarray(wheel_travel, float)
+        self.steer = jnp.asarray(steer, float)
+        self.force_mode = jnp.zeros(2) if wheel_force is None else jnp.ones(2)
+        self.wheel_force = jnp.zeros(2) if wheel_force is None else jnp.asarray(wheel_force, float)
+        self.steer_mode = jnp.asarray(0.0 if steering_wheel else 1.0)
 
 
 class State(eqx.Module):
@@ -86,7 +110,8 @@ class State(eqx.Module):
     **Attributes:**
 
     - `poses`: body poses.
-    - `lam`: joint multipliers (N; the reaction of joint equation ``g`` is ``-dg/dq^T lam``).
+    - `lam`: joint multipliers (N; the reaction of joint equation ``g`` is ``-dg/dq^T lam``),
+      in the order of :func:`joint_equation_names`.
     - `vertical_force`: (2,) upward force on each wheel centre from the jack or tyre (N).
     - `phi_sw`: held steering-wheel angle (rad).
     - `drivers`, `loads`: what the state was solved for.
@@ -97,7 +122,7 @@ class State(eqx.Module):
 
     poses: Poses
     lam: Float[Array, " nj"]
-    vertical_force: Float[Array, "2"]
+    vertical_force: Float[Array, 2]
     phi_sw: Float[Array, ""]
     drivers: Drivers
     loads: Loads
@@ -121,11 +146,11 @@ def n_joint_eqs(model: Model) -> int:
     return sum(j.size() for j in model.joints)
 
 
-def jack_sides(model: Model, drivers: Drivers | None = None) -> tuple:
-    """Wheels whose centre height is a driver (no tyre, no prescribed vertical force)."""
-    if drivers is not None and drivers.wheel_force is not None:
-        return ()
-    return tuple(i for i, w in enumerate(model.wheels) if w.tyre_rate is None)
+def joint_equation_names(model: Model) -> list:
+    """Joint name of each joint equation, in the order of ``State.lam``."""
+    groups, rest = grouped(model.joints, BATCHED_JOINTS)
+    order = [j for _, js in groups for j in js] + rest
+    return [j.name for j in order for _ in range(j.size())]
 
 
 def compose(ref: Poses, dq) -> Poses:
@@ -135,85 +160,51 @@ def compose(ref: Poses, dq) -> Poses:
     return Poses(p=p, R=R)
 
 
-def loaded_radius(model: Model, wheel_index: int, z_wc, travel_m, force=None):
-    """Loaded radius (m): fixed without a tyre; wheel centre above the pad with one.
-
-    With a prescribed vertical ``force`` (N) the tyre deflects by ``force / tyre_rate``.
-    """
+def loaded_radius(model: Model, wheel_index: int, vertical_force):
+    """Loaded radius (m): the design value, less the tyre deflection with a tyre rate."""
     w = model.wheels[wheel_index]
     if w.tyre_rate is None:
         return w.loaded_radius
-    if force is not None:
-        return w.loaded_radius - force / w.tyre_rate
-    z0 = model.points[w.center_key][2]
-    z_pad = z0 - w.loaded_radius + travel_m
-    return z_wc - z_pad
+    return w.loaded_radius - vertical_force / w.tyre_rate
 
 
-def generalized_forces(
-    model: Model,
-    ref: Poses,
-    dq,
-    lam,
-    jack_up,
-    phi_sw,
-    drivers: Drivers,
-    loads: Loads,
-    release: bool,
-):
+def generalized_forces(model: Model, ref: Poses, dq, lam, up, phi_sw, loads: Loads):
     """Sum of all generalized forces on the bodies (SI) and the joint equations.
 
-    ``jack_up`` (2,) holds the upward jack force per wheel (ignored for wheels with a tyre,
-    whose force follows from the tyre deflection, and when ``drivers.wheel_force`` is set).
-    With ``release`` every vertical force is ``jack_up`` and the loaded radius is frozen at
-    ``ref`` (drivers released and held as dead loads).
+    ``up`` (2,) is the upward vertical force on each wheel centre (jack or tyre), a dead
+    load here; ``phi_sw`` the steering-wheel angle (rad).
     """
     nb = model.n_bodies
     rack = model.rack
     rack_y0 = model.points[model.body_ref[rack]][1]
-    travel = drivers.wheel_travel * MM
+    jgroups, jrest = grouped(model.joints, BATCHED_JOINTS)
+    egroups, erest = grouped(model.elements, BATCHED_ELEMENTS)
 
     def geometry(dq):
         poses = compose(ref, dq)
-        d = tuple(e.deflection(model, poses) for e in model.elements)
-        g = tuple(j.residual(model, poses) for j in model.joints)
+        ext = extended(model, poses)
+        d = tuple(batch_deflection(k, model, ext, es) for k, es in egroups)
+        d += tuple(e.deflection(model, poses) for e in erest)
+        g = tuple(batch_residual(k, model, ext, js) for k, js in jgroups)
+        g += tuple(j.residual(model, poses) for j in jrest)
         u = poses.p[rack, 1] - rack_y0
         zc = jnp.stack([poses.p[w.carrier, 2] for w in model.wheels])
         return (d, g, u, zc), poses
 
     (d, g, u, zc), vjp, poses = jax.vjp(geometry, dq, has_aux=True)
-    ref_z = jnp.stack([ref.p[w.carrier, 2] for w in model.wheels])
-
-    force_mode = drivers.wheel_force is not None
-    up = []
-    for i, w in enumerate(model.wheels):
-        if force_mode and not release:
-            up.append(drivers.wheel_force[i])
-        elif w.tyre_rate is None or release:
-            # The jack (an unknown), or any vertical force held as a dead load.
-            up.append(jack_up[i])
-        else:
-            z0 = model.points[w.center_key][2]
-            zeval = ref_z[i] if release else zc[i]
-            up.append(w.tyre_rate * (z0 + travel[i] - zeval))
-    up = jnp.stack(up)
-
-    cot_d = tuple(-e.force(di) for e, di in zip(model.elements, d))
-    sizes = [j.size() for j in model.joints]
+    ng = len(egroups)
+    cot_d = tuple(-batch_force(k, es, di) for (k, es), di in zip(egroups, d[:ng]))
+    cot_d += tuple(-e.force(di) for e, di in zip(erest, d[ng:]))
     offs = [0]
-    for s in sizes:
-        offs.append(offs[-1] + s)
-    cot_g = tuple(-lam[offs[k] : offs[k + 1]] for k in range(len(sizes)))
-    f_steer = model.steering.rack_force(u, phi_sw)
-    cot_u = f_steer + loads.rack_force
+    for gi in g:
+        offs.append(offs[-1] + gi.shape[0])
+    cot_g = tuple(-lam[offs[k] : offs[k + 1]] for k in range(len(g)))
+    cot_u = model.steering.rack_force(u, phi_sw) + loads.rack_force
     (Q,) = vjp((cot_d, cot_g, cot_u, up))
     Q = Q.reshape(nb, 6)
 
     for i, w in enumerate(model.wheels):
-        zeval = ref_z[i] if release else zc[i]
-        R = loaded_radius(
-            model, i, zeval, travel[i], force=drivers.wheel_force[i] if force_mode else None
-        )
+        R = loaded_radius(model, i, up[i])
         Fcp = loads.contact_force[i]
         F = Fcp + loads.center_force[i]
         lever = jnp.array([0.0, 0.0, -1.0]) * R
@@ -223,86 +214,63 @@ def generalized_forces(
         Q = Q.at[w.carrier, 3:].add(left_jacobian(theta).T @ M)
 
     g_all = jnp.concatenate(g) if g else jnp.zeros((0,))
-    return Q.reshape(-1), g_all, u, zc, up, f_steer, poses
+    return Q.reshape(-1), g_all, u, zc, poses
 
 
-def _unpack_solve(model: Model, y, drivers: Drivers):
-    steer_by = drivers.steer_by
+def _unpack(model: Model, y):
     nq = 6 * model.n_bodies
     nj = n_joint_eqs(model)
-    js = jack_sides(model, drivers)
-    dq = y[:nq]
-    lam = y[nq : nq + nj] * K0
-    jack = jnp.zeros(2)
-    for k, s in enumerate(js):
-        jack = jack.at[s].set(y[nq + nj + k] * F0)
-    phi = y[nq + nj + len(js)] if steer_by == "rack" else None
-    return dq, lam, jack, phi
+    return y[:nq], y[nq : nq + nj] * K0, y[nq + nj : nq + nj + 2] * F0, y[nq + nj + 2]
 
 
 def _residual_solve(y, args):
     model, ref, drivers, loads = args
-    dq, lam, jack, phi = _unpack_solve(model, y, drivers)
-    if phi is None:
-        phi = drivers.steer * DEG
-    Q, g, u, zc, _, _, _ = generalized_forces(
-        model, ref, dq, lam, jack, phi, drivers, loads, release=False
-    )
+    dq, lam, up, phi = _unpack(model, y)
+    Q, g, u, zc, _ = generalized_forces(model, ref, dq, lam, up, phi, loads)
     rows = [Q / F0, g]
-    for s in jack_sides(model, drivers):
-        z0 = model.points[model.wheels[s].center_key][2]
-        rows.append(jnp.stack([zc[s] - (z0 + drivers.wheel_travel[s] * MM)]))
-    if drivers.steer_by == "rack":
-        rows.append(jnp.stack([u - drivers.steer * MM]))
+    for i, w in enumerate(model.wheels):
+        height = zc[i] - model.points[w.center_key][2]
+        if w.tyre_rate is not None:
+            height = height + up[i] / w.tyre_rate  # the tyre's pad
+        fm = drivers.force_mode[i]
+        row = (1.0 - fm) * (height - drivers.wheel_travel[i] * MM) + fm * (
+            (up[i] - drivers.wheel_force[i]) / F0
+        )
+        rows.append(jnp.stack([row]))
+    sm = drivers.steer_mode
+    rows.append(
+        jnp.stack([sm * (u - drivers.steer * MM) + (1.0 - sm) * (phi - drivers.steer * DEG)])
+    )
     return jnp.concatenate(rows)
 
 
 def residual_released(model: Model, state: State, y):
     """Residual with the drivers released and their reactions held as dead loads.
 
-    ``y = [dq, lam / K0]`` around ``state.poses``; this is the function whose Jacobian at
-    ``y = [0, state.lam / K0]`` defines the compliance matrix.
+    ``y = [dq, lam / K0]`` around ``state.poses``; the vertical forces and the
+    steering-wheel angle are held at the state's values. The compliance matrix is defined by
+    the Jacobian of this function at ``y = [0, state.lam / K0]``.
     """
     nq = 6 * model.n_bodies
-    dq = y[:nq]
-    lam = y[nq:] * K0
     Q, g, *_ = generalized_forces(
-        model,
-        state.poses,
-        dq,
-        lam,
-        state.vertical_force,
-        state.phi_sw,
-        state.drivers,
-        state.loads,
-        release=True,
+        model, state.poses, y[:nq], y[nq:] * K0, state.vertical_force, state.phi_sw, state.loads
     )
     return jnp.concatenate([Q / F0, g])
 
 
-def _initial_guess(model: Model, init: State | None, drivers: Drivers):
-    steer_by = drivers.steer_by
+def _initial_guess(model: Model, init: State | None):
     nq = 6 * model.n_bodies
-    nj = n_joint_eqs(model)
-    js = jack_sides(model, drivers)
-    parts = [jnp.zeros(nq)]
     if init is None:
-        parts.append(jnp.zeros(nj))
-        parts.append(jnp.zeros(len(js)))
-        if steer_by == "rack":
-            parts.append(jnp.zeros(1))
-    else:
-        parts.append(init.lam / K0)
-        parts.append(jnp.stack([init.vertical_force[s] / F0 for s in js]) if js else jnp.zeros(0))
-        if steer_by == "rack":
-            parts.append(jnp.reshape(init.phi_sw, (1,)))
-    return jnp.concatenate(parts)
+        return jnp.zeros(nq + n_joint_eqs(model) + 3)
+    return jnp.concatenate(
+        [jnp.zeros(nq), init.lam / K0, init.vertical_force / F0, jnp.reshape(init.phi_sw, (1,))]
+    )
 
 
 @eqx.filter_jit
 def _solve(model, drivers, loads, init, max_steps):
     ref = model.design_poses() if init is None else init.poses
-    y0 = _initial_guess(model, init, drivers)
+    y0 = _initial_guess(model, init)
     sol = optx.root_find(
         _residual_solve,
         DampedNewton(atol=ATOL),
@@ -312,22 +280,17 @@ def _solve(model, drivers, loads, init, max_steps):
         max_steps=max_steps,
         throw=False,
     )
-    y = sol.value
-    dq, lam, jack, phi = _unpack_solve(model, y, drivers)
-    if phi is None:
-        phi = drivers.steer * DEG
-    Q, g, u, zc, up, _, poses = generalized_forces(
-        model, ref, dq, lam, jack, phi, drivers, loads, release=False
-    )
-    res = jnp.max(jnp.abs(_residual_solve(y, (model, ref, drivers, loads))))
+    dq, lam, up, phi = _unpack(model, sol.value)
+    # The solver's last residual (at the returned y), without evaluating the residual again.
+    res = jnp.max(jnp.abs(sol.state.f))
     result = optx.RESULTS.where(
         jnp.isfinite(res) & (res < 10 * ATOL), sol.result, optx.RESULTS.nonlinear_divergence
     )
     return State(
-        poses=poses,
+        poses=compose(ref, dq),
         lam=lam,
         vertical_force=up,
-        phi_sw=jnp.asarray(phi),
+        phi_sw=phi,
         drivers=drivers,
         loads=loads,
         result=result,
@@ -377,30 +340,74 @@ def solve(
         loads = Loads()
     by_rack = steering_wheel_angle is None
     drivers = Drivers(
-        wheel_travel=jnp.asarray(wheel_travel, float),
-        steer=jnp.asarray(rack_travel if by_rack else steering_wheel_angle, float),
-        steer_by="rack" if by_rack else "wheel",
-        wheel_force=None if wheel_load is None else jnp.asarray(wheel_load, float),
+        wheel_travel,
+        rack_travel if by_rack else steering_wheel_angle,
+        wheel_force=wheel_load,
+        steering_wheel=not by_rack,
     )
     state = _solve(model, drivers, loads, init, max_steps)
     if throw:
         if _is_traced(state.residual):
-            state = eqx.error_if(
-                state, ~state.converged, "jaxsusp: equilibrium did not converge"
-            )
+            state = eqx.error_if(state, ~state.converged, "jaxsusp: equilibrium did not converge")
         elif not bool(state.converged):
-            raise EquilibriumError(failure_message(state))
+            raise EquilibriumError(failure_message(state) + "; " + diagnose(model, state))
     return state
 
 
 def failure_message(state: State) -> str:
-    wt = [float(v) for v in state.drivers.wheel_travel]
-    st = float(state.drivers.steer)
-    what = "rack travel" if state.drivers.steer_by == "rack" else "steering-wheel angle"
-    unit = "mm" if state.drivers.steer_by == "rack" else "deg"
+    d = state.drivers
+    wt = [float(v) for v in d.wheel_travel]
+    wf = [float(v) for v in d.wheel_force]
+    st = float(d.steer)
+    by_rack = float(d.steer_mode) > 0.5
+    what = "rack travel" if by_rack else "steering-wheel angle"
+    unit = "mm" if by_rack else "deg"
+    where = (
+        f"wheel load ({wf[0]:g}, {wf[1]:g}) N"
+        if float(d.force_mode[0]) > 0.5
+        else f"wheel travel ({wt[0]:g}, {wt[1]:g}) mm"
+    )
     return (
-        f"equilibrium did not converge at wheel travel ({wt[0]:g}, {wt[1]:g}) mm, "
+        f"equilibrium did not converge at {where}, "
         f"{what} {st:g} {unit}: max scaled residual {float(state.residual):.3g} after "
         f"{int(state.steps)} Newton steps ({optx.RESULTS[state.result] or 'diverged'}). "
         "The axle may not assemble here (a link at a dead point or out of reach)."
     )
+
+
+def diagnose(model: Model, state: State) -> str:
+    """Where a failed state is worst: the most violated joint, or the worst force balance."""
+    from ._model import Distance, Inline, Spherical
+
+    nq = 6 * model.n_bodies
+    Q, g, *_ = generalized_forces(
+        model,
+        state.poses,
+        jnp.zeros(nq),
+        state.lam,
+        state.vertical_force,
+        state.phi_sw,
+        state.loads,
+    )
+    g = jnp.abs(g)
+    if not bool(jnp.all(jnp.isfinite(g))):
+        return "the Newton iteration diverged (a singular configuration)"
+    if g.shape[0] and float(jnp.max(g)) > 1e-6:
+        k = int(jnp.argmax(g))
+        name = joint_equation_names(model)[k]
+        joint = next(j for j in model.joints if j.name == name)
+        if isinstance(joint, Distance):
+            keys = (joint.key_i, joint.key_j)
+        elif isinstance(joint, (Spherical, Inline)):
+            keys = (joint.key,)
+        else:
+            keys = ()
+        side = {"L": "left", "R": "right"}.get(name.split(".")[0], "")
+        pts = ", ".join(k.split(".", 1)[-1] for k in keys)
+        return (
+            f"largest joint violation {float(g[k]) * 1e3:.3g} mm at the {side} "
+            f"'{name.split('.', 1)[-1]}' joint" + (f" (hardpoints {pts})" if pts else "")
+        )
+    f = jnp.abs(Q.reshape(-1, 6)).max(axis=1)
+    b = int(jnp.argmax(f))
+    return f"largest force imbalance {float(f[b]):.3g} N on body '{model.body_names[b]}'"

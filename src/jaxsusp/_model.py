@@ -17,6 +17,7 @@ from __future__ import annotations
 import abc
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -70,7 +71,7 @@ def world_rotation(poses: Poses, body: int):
     return poses.R[body]
 
 
-def axis_of(model: Model, axis) -> Float[Array, "3"]:
+def axis_of(model: Model, axis) -> Float[Array, 3]:
     """Unit axis from a spec: a pair of point keys ``(from, to)`` or a fixed 3-vector."""
     if isinstance(axis, tuple) and len(axis) == 2 and isinstance(axis[0], str):
         return _unit(model.points[axis[1]] - model.points[axis[0]])
@@ -225,8 +226,8 @@ class Bushing(AbstractElement):
     key: str = eqx.field(static=True)
     axis: tuple = eqx.field(static=True)
     hint: int = eqx.field(static=True)
-    k: Float[Array, "3"]  # N/m, local x, y, z
-    kt: Float[Array, "3"]  # N*m/rad, about local x, y, z
+    k: Float[Array, 3]  # N/m, local x, y, z
+    kt: Float[Array, 3]  # N*m/rad, about local x, y, z
     curves: tuple  # six entries, Curve or None (x, y, z, rx, ry, rz)
 
     def frame(self, model):
@@ -339,7 +340,7 @@ class TorsionBar(AbstractElement):
     left: int = eqx.field(static=True)
     right: int = eqx.field(static=True)
     arm_keys: tuple = eqx.field(static=True)  # ((pivot_l, arm_l), (pivot_r, arm_r))
-    axis: Float[Array, "3"]
+    axis: Float[Array, 3]
     rate: Float[Array, ""]  # N*m/rad
 
     def _angle(self, model, poses, body, keys):
@@ -451,3 +452,106 @@ class Model(eqx.Module):
 
     def body(self, name: str) -> int:
         return self.body_names.index(name)
+
+
+# --------------------------------------------------------------------------- batched evaluation
+#
+# Elements and joints of the most numerous kinds (bushings, ball joints, distance links) are
+# evaluated together, vectorised over the elements: the traced graph (and so the compile
+# time, and the cost of every Jacobian) then grows with the number of kinds, not of parts.
+# The chassis is appended as the last pose, so CHASSIS = -1 indexes it directly.
+
+
+def extended(model: Model, poses: Poses):
+    """Poses with the chassis appended, and the design reference points (chassis: 0)."""
+    p = jnp.concatenate([poses.p, jnp.zeros((1, 3))])
+    R = jnp.concatenate([poses.R, jnp.eye(3)[None]])
+    ref = jnp.stack([model.points[k] for k in model.body_ref] + [jnp.zeros(3)])
+    return p, R, ref
+
+
+def _world_points(ext, bodies, X):
+    p, R, ref = ext
+    idx = jnp.asarray(bodies)
+    return p[idx] + jnp.einsum("nij,nj->ni", R[idx], X - ref[idx])
+
+
+def _points(model, keys):
+    return jnp.stack([model.points[k] for k in keys])
+
+
+def _axes(model, specs):
+    return jnp.stack([axis_of(model, a) for a in specs])
+
+
+def _frames(axes, hints):
+    e = jnp.eye(3)[jnp.asarray(hints)]
+    b1 = jnp.cross(axes, e)
+    b1 = b1 / jnp.linalg.norm(b1, axis=-1, keepdims=True)
+    b2 = jnp.cross(axes, b1)
+    return jnp.stack([b1, b2, axes], axis=-1)  # (n, 3, 3), columns local x, y, z
+
+
+def batch_residual(kind, model: Model, ext, joints):
+    """Stacked residuals of joints of one kind (same order as ``joints``)."""
+    if kind is Spherical:
+        X = _points(model, [j.key for j in joints])
+        xi = _world_points(ext, [j.i for j in joints], X)
+        xj = _world_points(ext, [j.j for j in joints], X)
+        return (xi - xj).reshape(-1)
+    if kind is Distance:
+        Xi = _points(model, [j.key_i for j in joints])
+        Xj = _points(model, [j.key_j for j in joints])
+        L0 = jnp.linalg.norm(Xi - Xj, axis=-1)
+        d = _world_points(ext, [j.i for j in joints], Xi) - _world_points(
+            ext, [j.j for j in joints], Xj
+        )
+        return (jnp.sum(d * d, axis=-1) - L0**2) / (2.0 * L0)
+    raise TypeError(kind)
+
+
+def batch_deflection(kind, model: Model, ext, elems):
+    if kind is Bushing:
+        p, R, _ = ext
+        X = _points(model, [e.key for e in elems])
+        I = [e.i for e in elems]
+        J = [e.j for e in elems]
+        B = _frames(_axes(model, [e.axis for e in elems]), [e.hint for e in elems])
+        Rj = R[jnp.asarray(J)]
+        Ri = R[jnp.asarray(I)]
+        d = _world_points(ext, I, X) - _world_points(ext, J, X)
+        BtRjt = jnp.einsum("nki,nlk->nil", B, Rj)  # B^T Rj^T
+        trans = jnp.einsum("nil,nl->ni", BtRjt, d)
+        rel = jnp.einsum("nki,nkj->nij", Rj, Ri)  # Rj^T Ri
+
+        rot = jnp.einsum("nki,nk->ni", B, jax.vmap(log_so3)(rel))  # B^T log(Rj^T Ri)
+        return jnp.concatenate([trans, rot], axis=1)  # (n, 6)
+    raise TypeError(kind)
+
+
+def batch_force(kind, elems, d):
+    if kind is Bushing:
+        rates = jnp.stack([jnp.concatenate([e.k, e.kt]) for e in elems])
+        f = rates * d
+        for n, e in enumerate(elems):
+            for a, c in enumerate(e.curves):
+                if c is not None:
+                    f = f.at[n, a].set(c(d[n, a]))
+        return f
+    raise TypeError(kind)
+
+
+BATCHED_JOINTS = (Spherical, Distance)
+BATCHED_ELEMENTS = (Bushing,)
+
+
+def grouped(items, batched):
+    """Split into ``[(kind, [items...]), ...]`` batches and a list of the rest, stable order."""
+    groups: dict = {}
+    rest = []
+    for it in items:
+        if type(it) in batched:
+            groups.setdefault(type(it), []).append(it)
+        else:
+            rest.append(it)
+    return list(groups.items()), rest

@@ -5,7 +5,8 @@ It plugs into ``optx.root_find`` so that the solution is differentiated with
 
 The line search tries a fixed ladder of step lengths at once (``vmap``), so the control
 flow is identical for every member of a batch. It accepts the longest step that satisfies
-Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``. Termination
+Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``; the
+Newton step itself is capped in length first. Termination
 is on the residual itself: ``max|f| < atol`` with ``f`` in the solver's scaled units.
 """
 
@@ -34,12 +35,14 @@ class DampedNewton(optx.AbstractRootFinder):
     - `atol`: convergence when ``max|f| < atol`` (``f`` is the scaled residual).
     - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
     - `ladder`: number of halvings tried by the line search.
+    - `max_step`: the largest Newton step (max-norm, scaled units) before the line search.
     """
 
     rtol: float = 0.0
     atol: float = 1e-10
     norm: Any = optx.max_norm
     ladder: int = 10
+    max_step: float = 0.1
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
         del options, aux_struct, tags
@@ -60,6 +63,10 @@ class DampedNewton(optx.AbstractRootFinder):
         J = jax.jacfwd(f_only)(y)
         sol = lx.linear_solve(lx.MatrixLinearOperator(J), fx, lx.LU(), throw=False)
         diff = sol.value
+        # Cap the step length (scaled units: 0.1 m, 0.1 rad, 10 kN): near a singular
+        # configuration the Newton step can be huge; the cap keeps iterates physical.
+        size = jnp.max(jnp.abs(diff))
+        diff = diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
         alphas = 0.5 ** jnp.arange(self.ladder + 1, dtype=y.dtype)
         cands = y[None, :] - alphas[:, None] * diff[None, :]
         fc = jax.vmap(f_only)(cands)
@@ -77,9 +84,7 @@ class DampedNewton(optx.AbstractRootFinder):
             optx.RESULTS.promote(sol.result),
         )
         new_y = jnp.where(finite, new_y, y)
-        new_state = _NewtonState(
-            f=f_new, step_size=alphas[k], result=result, steps=state.steps + 1
-        )
+        new_state = _NewtonState(f=f_new, step_size=alphas[k], result=result, steps=state.steps + 1)
         return new_y, new_state, aux
 
     def terminate(self, fn, y, args, options, state, tags):

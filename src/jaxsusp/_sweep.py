@@ -14,7 +14,7 @@ import optimistix as optx
 
 from ._characteristics import characteristics
 from ._compliance import compliance_matrix
-from ._equilibrium import Drivers, EquilibriumError, Loads, _solve, failure_message
+from ._equilibrium import Drivers, EquilibriumError, Loads, _solve, diagnose, failure_message
 from ._model import Model
 
 RAMP_STEPS = 5  # continuation steps from design to the first point of a sweep
@@ -39,12 +39,22 @@ class SweepResult(eqx.Module):
 
 @eqx.filter_jit
 def _sweep(model: Model, drivers: Drivers, loads: Loads, max_steps: int):
-    # Walk from design to the first operating point in a few continuation steps.
-    first = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
-    s0 = _solve(model, *jax.tree_util.tree_map(lambda x: 0.0 * x, first), None, max_steps)
+    # Walk from design to the first operating point in a few continuation steps: drivers and
+    # loads go linearly from their design values (a vertical force from the design jack force).
+    d1, l1 = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
+    s0 = _solve(model, Drivers(), Loads(), None, max_steps)
 
     def ramp(prev, frac):
-        d, lo = jax.tree_util.tree_map(lambda x: frac * x, first)
+        d = eqx.tree_at(
+            lambda d: (d.wheel_travel, d.steer, d.wheel_force),
+            d1,
+            (
+                frac * d1.wheel_travel,
+                frac * d1.steer,
+                s0.vertical_force + frac * (d1.wheel_force - s0.vertical_force),
+            ),
+        )
+        lo = jax.tree_util.tree_map(lambda x: frac * x, l1)
         return _solve(model, d, lo, prev, max_steps), None
 
     s0, _ = jax.lax.scan(ramp, s0, jnp.linspace(0.2, 1.0, RAMP_STEPS))
@@ -90,15 +100,21 @@ def sweep(
     if wt.ndim == 1:
         wt = jnp.stack([wt, wt], axis=1)
     n = wt.shape[0]
-    rt = jnp.zeros(n) if rack_travel is None else jnp.broadcast_to(jnp.asarray(rack_travel, float), (n,))
+    rt = (
+        jnp.zeros(n)
+        if rack_travel is None
+        else jnp.broadcast_to(jnp.asarray(rack_travel, float), (n,))
+    )
     if loads is None:
         loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), Loads())
-    drivers = Drivers(wheel_travel=wt, steer=rt, steer_by="rack")
+    drivers = jax.vmap(lambda w, r: Drivers(w, r))(wt, rt)
     res = _sweep(model, drivers, loads, max_steps)
     if throw and not isinstance(res.C, jax.core.Tracer):
         ok = jnp.asarray(res.converged)
         if not bool(jnp.all(ok)):
             k = int(jnp.argmin(ok))
             st = jax.tree_util.tree_map(lambda x: x[k] if eqx.is_array(x) else x, res.states)
-            raise EquilibriumError(f"{name}, step {k + 1} of {n}: " + failure_message(st))
+            raise EquilibriumError(
+                f"{name}, step {k + 1} of {n}: " + failure_message(st) + "; " + diagnose(model, st)
+            )
     return res

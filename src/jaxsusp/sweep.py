@@ -38,12 +38,22 @@ def _parser():
         description="Parallel wheel travel sweep: characteristic values of both steering axes.",
     )
     p.add_argument("config", help="axle config (TOML)")
-    p.add_argument("--travel", nargs=2, type=float, default=(-50.0, 50.0), metavar=("MIN", "MAX"),
-                   help="wheel travel range in mm (default -50 50)")
+    p.add_argument(
+        "--travel",
+        nargs=2,
+        type=float,
+        default=(-50.0, 50.0),
+        metavar=("MIN", "MAX"),
+        help="wheel travel range in mm (default -50 50)",
+    )
     p.add_argument("--steps", type=int, default=21, help="number of operating points (default 21)")
     p.add_argument("--rack-travel", type=float, default=0.0, help="rack travel held in mm")
-    p.add_argument("--mode", choices=("elastokinematic", "kinematic"), default=None,
-                   help="override the config's mode")
+    p.add_argument(
+        "--mode",
+        choices=("elastokinematic", "kinematic"),
+        default=None,
+        help="override the config's mode",
+    )
     p.add_argument("--out", type=Path, default=None, help="write sweep.csv into this folder")
     return p
 
@@ -86,9 +96,11 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     travel = np.linspace(args.travel[0], args.travel[1], args.steps)
-    print(f"{args.config}: {model.meta('template')} ({model.meta('mode')}), "
-          f"parallel wheel travel {travel[0]:g} .. {travel[-1]:g} mm in {args.steps} steps",
-          flush=True)
+    print(
+        f"{args.config}: {model.meta('template')} ({model.meta('mode')}), "
+        f"parallel wheel travel {travel[0]:g} .. {travel[-1]:g} mm in {args.steps} steps",
+        flush=True,
+    )
     try:
         res = jaxsusp.sweep(model, travel, args.rack_travel, name=f"{args.config}: parallel travel")
     except EquilibriumError as exc:

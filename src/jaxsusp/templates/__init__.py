@@ -58,7 +58,9 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
     template = cfg.string("template", choices=tuple(TEMPLATES))
     spec = TEMPLATES[template]
     frame = cfg.string("frame", default="adams", choices=("adams", "iso"))
-    mode = mode or cfg.string("mode", default="elastokinematic", choices=("elastokinematic", "kinematic"))
+    mode = mode or cfg.string(
+        "mode", default="elastokinematic", choices=("elastokinematic", "kinematic")
+    )
     if mode not in ("elastokinematic", "kinematic"):
         raise ConfigError(f"{file}: mode: expected 'elastokinematic' or 'kinematic', got {mode!r}")
     cfg.string("name", default="-")
@@ -70,7 +72,7 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
         raise ConfigError(
             f"{file}: [hardpoints] wheel_center: the left wheel must have y < 0 in the Adams "
             f"frame (x rearward, y right), got y = {wc[1]:g} mm; for ISO coordinates set "
-            "frame = \"iso\""
+            'frame = "iso"'
         )
     distinct_check(file, spec, pts)
     right = cfg.table("hardpoints_right")

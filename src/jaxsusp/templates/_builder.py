@@ -91,11 +91,15 @@ class AxleBuilder:
         self.joints.append(Spherical(name=self.k(name), i=i, j=j, key=self.k(point)))
 
     def distance(self, name, i, pi, j, pj):
-        self.joints.append(Distance(name=self.k(name), i=i, key_i=self.k(pi), j=j, key_j=self.k(pj)))
+        self.joints.append(
+            Distance(name=self.k(name), i=i, key_i=self.k(pi), j=j, key_j=self.k(pj))
+        )
 
     def translational(self, name, i, j, point, axis):
         h = least_aligned_axis(self._axis_vec(axis))
-        self.joints.append(Inline(name=self.k(name), i=i, j=j, key=self.k(point), axis=axis, hint=h))
+        self.joints.append(
+            Inline(name=self.k(name), i=i, j=j, key=self.k(point), axis=axis, hint=h)
+        )
         self.joints.append(Orientation(name=self.k(name) + ":orient", i=i, j=j, kind="fixed"))
 
     # -- elements
@@ -125,14 +129,25 @@ class AxleBuilder:
             if kinematic == "inline":
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
-                    Inline(name=self.k(name), i=body, j=CHASSIS, key=self.k(point), axis=kin_axis, hint=h)
+                    Inline(
+                        name=self.k(name),
+                        i=body,
+                        j=CHASSIS,
+                        key=self.k(point),
+                        axis=kin_axis,
+                        hint=h,
+                    )
                 )
             elif kinematic == "universal":
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
                     Orientation(
-                        name=self.k(name) + ":spin", i=body, j=CHASSIS, kind="universal",
-                        axis=kin_axis, hint=h,
+                        name=self.k(name) + ":spin",
+                        i=body,
+                        j=CHASSIS,
+                        kind="universal",
+                        axis=kin_axis,
+                        hint=h,
                     )
                 )
             return
@@ -151,8 +166,15 @@ class AxleBuilder:
         h = least_aligned_axis(self._axis_vec(axis))
         self.elements.append(
             Bushing(
-                name=self.k(name), i=body, j=CHASSIS, key=self.k(point), axis=axis, hint=h,
-                k=jnp.asarray(k), kt=jnp.asarray(kt), curves=tuple(curves),
+                name=self.k(name),
+                i=body,
+                j=CHASSIS,
+                key=self.k(point),
+                axis=axis,
+                hint=h,
+                k=jnp.asarray(k),
+                kt=jnp.asarray(kt),
+                curves=tuple(curves),
             )
         )
 
@@ -185,8 +207,14 @@ class AxleBuilder:
                 preload = rate * (free - L)
         self.elements.append(
             CoilSpring(
-                name=self.k("spring"), i=lower_body, key_i=lo, j=upper_body, key_j=up,
-                rate=jnp.asarray(rate), preload=jnp.asarray(preload), curve=curve,
+                name=self.k("spring"),
+                i=lower_body,
+                key_i=lo,
+                j=upper_body,
+                key_j=up,
+                rate=jnp.asarray(rate),
+                preload=jnp.asarray(preload),
+                curve=curve,
                 L_design=jnp.asarray(L),
             )
         )
@@ -215,9 +243,16 @@ class AxleBuilder:
                 rate = sec.number("rate", positive=True) * RATE_T
             self.elements.append(
                 Stop(
-                    name=self.k(f"{kind}_stop"), i=lower_body, key_i=lo, j=upper_body,
-                    key_j=up, kind=kind, clearance=jnp.asarray(clearance),
-                    width=jnp.asarray(width), rate=jnp.asarray(rate), curve=curve,
+                    name=self.k(f"{kind}_stop"),
+                    i=lower_body,
+                    key_i=lo,
+                    j=upper_body,
+                    key_j=up,
+                    kind=kind,
+                    clearance=jnp.asarray(clearance),
+                    width=jnp.asarray(width),
+                    rate=jnp.asarray(rate),
+                    curve=curve,
                     L_design=jnp.asarray(L),
                 )
             )
@@ -247,7 +282,11 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
     b.bodies.append("rack")
     b.refs.append("rack_center")
     rack = len(b.bodies) - 1
-    b.joints.append(Inline(name="rack:inline", i=rack, j=CHASSIS, key="rack_center", axis=(0.0, 1.0, 0.0), hint=0))
+    b.joints.append(
+        Inline(
+            name="rack:inline", i=rack, j=CHASSIS, key="rack_center", axis=(0.0, 1.0, 0.0), hint=0
+        )
+    )
     b.joints.append(Orientation(name="rack:orient", i=rack, j=CHASSIS, kind="fixed"))
     for side in ("L", "R"):
         b.side = side
@@ -256,7 +295,9 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
     _arb(cfg, b, spec)
 
     wsec = cfg.table("wheel", required=True)
-    wsec.check_keys(("loaded_radius", "toe", "camber", "tyre_vertical_rate"), required=("loaded_radius",))
+    wsec.check_keys(
+        ("loaded_radius", "toe", "camber", "tyre_vertical_rate"), required=("loaded_radius",)
+    )
     R0 = wsec.number("loaded_radius", positive=True) * MM
     toe = wsec.number("toe", default=0.0) * DEG
     camber = wsec.number("camber", default=0.0) * DEG
@@ -265,8 +306,12 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         tyre = jnp.asarray(wsec.number("tyre_vertical_rate", positive=True) * RATE_T)
     wheels = tuple(
         Wheel(
-            side=side, carrier=carriers[n], center_key=f"{s}.wheel_center",
-            loaded_radius=jnp.asarray(R0), toe=jnp.asarray(toe), camber=jnp.asarray(camber),
+            side=side,
+            carrier=carriers[n],
+            center_key=f"{s}.wheel_center",
+            loaded_radius=jnp.asarray(R0),
+            toe=jnp.asarray(toe),
+            camber=jnp.asarray(camber),
             tyre_rate=tyre,
         )
         for n, (side, s) in enumerate((("left", "L"), ("right", "R")))
@@ -303,8 +348,11 @@ def _steering(cfg: Section, rack: int) -> Steering:
         Y = [-y for y in ys[:0:-1]] + ys
         boost = Curve(jnp.asarray(X), jnp.asarray(Y))
     return Steering(
-        rack=rack, pinion_ratio=jnp.asarray(p), hardy_disc_rate=jnp.asarray(hd),
-        torsion_bar_rate=jnp.asarray(tb), boost=boost,
+        rack=rack,
+        pinion_ratio=jnp.asarray(p),
+        hardy_disc_rate=jnp.asarray(hd),
+        torsion_bar_rate=jnp.asarray(tb),
+        boost=boost,
     )
 
 
@@ -324,15 +372,25 @@ def _arb(cfg: Section, b: AxleBuilder, spec: TemplateSpec):
         halves.append(half)
         b.spherical("arb_pivot", half, CHASSIS, "arb_pivot")
         b.joints.append(
-            Orientation(name=b.k("arb_pivot:axis"), i=half, j=CHASSIS, kind="revolute", axis=(0.0, 1.0, 0.0), hint=0)
+            Orientation(
+                name=b.k("arb_pivot:axis"),
+                i=half,
+                j=CHASSIS,
+                kind="revolute",
+                axis=(0.0, 1.0, 0.0),
+                hint=0,
+            )
         )
         lower = b.bodies.index(b.k(spec.lower_arm))
         b.distance("arb_drop_link", lower, "arb_link_lower", half, "arb_link_upper")
     b.elements.append(
         TorsionBar(
-            name="arb", left=halves[0], right=halves[1],
+            name="arb",
+            left=halves[0],
+            right=halves[1],
             arm_keys=(("L.arb_pivot", "L.arb_link_upper"), ("R.arb_pivot", "R.arb_link_upper")),
-            axis=jnp.array([0.0, 1.0, 0.0]), rate=jnp.asarray(rate),
+            axis=jnp.array([0.0, 1.0, 0.0]),
+            rate=jnp.asarray(rate),
         )
     )
 

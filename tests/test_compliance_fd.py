@@ -1,0 +1,113 @@
+"""C against central finite differences of the equilibrium, its symmetry, and mirror equality.
+
+The finite differences solve the equilibrium again under small extra wheel-centre loads
+(and rack force), with the drivers released exactly as C defines them: the wheels carry
+the vertical force the jack carried, and the steering wheel stays at its angle.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxsusp
+from conftest import CONFIGS
+from helpers import wheel_displacement
+from jaxsusp._equilibrium import DEG, Drivers, Loads, _solve
+
+CONFIG_NAMES = ["double_wishbone", "macpherson", "multilink_front"]
+H_FORCE = 1.0  # N
+H_MOMENT = 0.1  # N*m (the EPS boost is strongly nonlinear near zero torque)
+
+
+def perturbation_loads(base: Loads):
+    """Loads with +-h added at each of the 13 loadable DOFs (12 wheel DOFs, rack y)."""
+    rows = []
+    for sign in (1.0, -1.0):
+        for j in range(13):
+            cf = np.zeros((2, 3))
+            cm = np.zeros((2, 3))
+            rf = 0.0
+            if j < 12:
+                side, k = divmod(j, 6)
+                if k < 3:
+                    cf[side, k] = sign * H_FORCE
+                else:
+                    cm[side, k - 3] = sign * H_MOMENT * 1e3  # N*mm
+            else:
+                rf = sign * H_FORCE
+            rows.append((cf, cm, rf))
+    return Loads(
+        contact_force=jnp.broadcast_to(base.contact_force, (26, 2, 3)),
+        center_force=base.center_force + jnp.asarray(np.stack([r[0] for r in rows])),
+        center_moment=base.center_moment + jnp.asarray(np.stack([r[1] for r in rows])),
+        rack_force=base.rack_force + jnp.asarray([r[2] for r in rows]),
+    )
+
+
+@pytest.fixture(scope="module", params=CONFIG_NAMES)
+def case(request):
+    model = jaxsusp.load(CONFIGS / f"{request.param}.toml")
+    state = jaxsusp.solve(model, (10.0, 10.0), 0.0)
+    C = np.asarray(jaxsusp.compliance_matrix(model, state))
+    drivers = Drivers(
+        state.drivers.wheel_travel,
+        state.phi_sw / DEG,
+        wheel_force=state.vertical_force,
+        steering_wheel=True,
+    )
+    loads = perturbation_loads(state.loads)
+    bodies = [model.wheels[0].carrier, model.wheels[1].carrier, model.rack]
+
+    def disp(k):
+        lo = jax.tree_util.tree_map(lambda x: x[k], loads)
+        sk = _solve(model, drivers, lo, state, 64)
+        assert bool(sk.converged)
+        return np.concatenate([np.asarray(wheel_displacement(state, sk, b)) for b in bodies])
+
+    C_fd = np.zeros((18, 18))
+    for j in range(13):
+        col = (disp(j) - disp(13 + j)) / (2.0 * (H_MOMENT if (j < 12 and j % 6 >= 3) else H_FORCE))
+        C_fd[:, j if j < 12 else 13] = col
+    return request.param, model, state, C, C_fd
+
+
+def test_compliance_matches_finite_differences(case):
+    name, _, _, C, C_fd = case
+    for j in list(range(12)) + [13]:
+        scale = np.max(np.abs(C[:, j]))
+        err = np.max(np.abs(C_fd[:, j] - C[:, j]))
+        assert err <= 1e-5 * scale, (name, j, err / scale)
+    # Loads on DOFs the rack's joint fixes move nothing.
+    for j in (12, 14, 15, 16, 17):
+        assert np.max(np.abs(C[:, j])) <= 1e-14 * np.max(np.abs(C))
+
+
+def test_compliance_is_symmetric(case):
+    name, _, _, C, _ = case
+    assert np.max(np.abs(C - C.T)) <= 1e-8 * np.max(np.abs(C)), name
+
+
+def test_mirror_symmetric_axle_has_equal_sides(case):
+    name, model, state, C, _ = case
+    cv = jaxsusp.characteristics(model, state)
+    for key in jaxsusp.SIDE_KEYS:
+        left, right = float(cv["left"][key]), float(cv["right"][key])
+        if key == "wheel_center_y_mm":
+            left = -left
+        assert abs(left - right) <= 1e-9 * max(abs(left), 1e-3), (name, key, left, right)
+
+
+def test_vertical_block_matches_driven_travel(case):
+    # Independent check of the released jack: solving with the wheel centres driven in
+    # parallel travel (steering wheel held), the jack force rises at K[0,0] + K[0,1], where K
+    # is the inverse of the vertical 2x2 block of C (every other DOF free in both).
+    name, model, state, C, _ = case
+    h = 0.05  # mm
+    phi = float(state.phi_sw / DEG)
+    kw = dict(steering_wheel_angle=phi, init=state)
+    up = jaxsusp.solve(model, (10.0 + h, 10.0 + h), **kw)
+    dn = jaxsusp.solve(model, (10.0 - h, 10.0 - h), **kw)
+    k_par = float((up.vertical_force[0] - dn.vertical_force[0]) / (2 * h * 1e-3))
+    K = np.linalg.inv(C[np.ix_([2, 8], [2, 8])])
+    assert k_par == pytest.approx(K[0, 0] + K[0, 1], rel=1e-6), name
