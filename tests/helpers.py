@@ -1,7 +1,6 @@
 """Shared test helpers: references computed independently of the code under test."""
 
 import jax.numpy as jnp
-import numpy as np
 
 from jaxsusp._rotation import log_so3
 
@@ -11,8 +10,3 @@ def wheel_displacement(state_a, state_b, body):
     dp = state_b.poses.p[body] - state_a.poses.p[body]
     dr = log_so3(state_b.poses.R[body] @ state_a.poses.R[body].T)
     return jnp.concatenate([dp, dr])
-
-
-def rel_err(a, b):
-    a, b = np.asarray(a), np.asarray(b)
-    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))

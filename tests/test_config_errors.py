@@ -7,7 +7,7 @@ import sys
 import pytest
 
 import jaxsusp
-from conftest import CONFIGS, ROOT
+from conftest import CACHE, CONFIGS, ROOT
 
 DW = (CONFIGS / "double_wishbone.toml").read_text()
 
@@ -95,7 +95,7 @@ def test_missing_file_and_bad_toml(tmp_path):
 
 def _cli(*args):
     env = dict(os.environ)
-    env.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".jax_cache"))
+    env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
     return subprocess.run(
         [sys.executable, "-m", "jaxsusp.sweep", *map(str, args)],
         capture_output=True,
