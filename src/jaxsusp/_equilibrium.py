@@ -88,10 +88,10 @@ class Drivers(eqx.Module):
       steering-wheel angle (deg) where it is 0.
     """
 
-    wheel_travel: Float[Array, 2]
+    wheel_travel: Float[Array, "2"]
     steer: Float[Array, ""]
-    wheel_force: Float[Array, 2]
-    force_mode: Float[Array, 2]
+    wheel_force: Float[Array, "2"]
+    force_mode: Float[Array, "2"]
     steer_mode: Float[Array, ""]
 
     def __init__(
@@ -122,7 +122,7 @@ class State(eqx.Module):
 
     poses: Poses
     lam: Float[Array, " nj"]
-    vertical_force: Float[Array, 2]
+    vertical_force: Float[Array, "2"]
     phi_sw: Float[Array, ""]
     drivers: Drivers
     loads: Loads

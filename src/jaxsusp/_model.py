@@ -71,7 +71,7 @@ def world_rotation(poses: Poses, body: int):
     return poses.R[body]
 
 
-def axis_of(model: Model, axis) -> Float[Array, 3]:
+def axis_of(model: Model, axis) -> Float[Array, "3"]:
     """Unit axis from a spec: a pair of point keys ``(from, to)`` or a fixed 3-vector."""
     if isinstance(axis, tuple) and len(axis) == 2 and isinstance(axis[0], str):
         return _unit(model.points[axis[1]] - model.points[axis[0]])
@@ -105,9 +105,7 @@ class Spherical(AbstractJoint):
         return 3
 
     def residual(self, model, poses):
-        return world_point(model, poses, self.i, self.key) - world_point(
-            model, poses, self.j, self.key
-        )
+        return batch_residual(Spherical, model, extended(model, poses), [self])
 
 
 class Inline(AbstractJoint):
@@ -184,11 +182,7 @@ class Distance(AbstractJoint):
         return 1
 
     def residual(self, model, poses):
-        L0 = jnp.sqrt(jnp.sum((model.points[self.key_i] - model.points[self.key_j]) ** 2))
-        d = world_point(model, poses, self.i, self.key_i) - world_point(
-            model, poses, self.j, self.key_j
-        )
-        return jnp.stack([(jnp.dot(d, d) - L0**2) / (2.0 * L0)])
+        return batch_residual(Distance, model, extended(model, poses), [self])
 
 
 # --------------------------------------------------------------------------- elements
@@ -226,33 +220,15 @@ class Bushing(AbstractElement):
     key: str = eqx.field(static=True)
     axis: tuple = eqx.field(static=True)
     hint: int = eqx.field(static=True)
-    k: Float[Array, 3]  # N/m, local x, y, z
-    kt: Float[Array, 3]  # N*m/rad, about local x, y, z
+    k: Float[Array, "3"]  # N/m, local x, y, z
+    kt: Float[Array, "3"]  # N*m/rad, about local x, y, z
     curves: tuple  # six entries, Curve or None (x, y, z, rx, ry, rz)
 
-    def frame(self, model):
-        a = axis_of(model, self.axis)
-        b1, b2 = perpendicular_pair(a, self.hint)
-        return jnp.stack([b1, b2, a], axis=1)  # columns: local x, y, z
-
     def deflection(self, model, poses):
-        B = self.frame(model)
-        Rj = world_rotation(poses, self.j)
-        Ri = world_rotation(poses, self.i)
-        d = world_point(model, poses, self.i, self.key) - world_point(
-            model, poses, self.j, self.key
-        )
-        trans = B.T @ (Rj.T @ d)
-        rot = B.T @ log_so3(Rj.T @ Ri)
-        return jnp.concatenate([trans, rot])
+        return batch_deflection(Bushing, model, extended(model, poses), [self])[0]
 
     def force(self, d):
-        rates = jnp.concatenate([self.k, self.kt])
-        out = []
-        for n in range(6):
-            c = self.curves[n]
-            out.append(rates[n] * d[n] if c is None else c(d[n]))
-        return jnp.stack(out)
+        return batch_force(Bushing, [self], d[None])[0]
 
 
 def _length(model, poses, i, key_i, j, key_j):
@@ -299,7 +275,7 @@ class Stop(AbstractElement):
     """One-sided bump or rebound stop acting along the line between two points.
 
     Engages after ``clearance`` (m) of compression (bump) or extension (rebound) from the
-    design length, with a C1 onset of ``width`` (m). Force = ``rate * penetration`` or
+    design length, with a C2 onset of ``width`` (m). Force = ``rate * penetration`` or
     ``curve(penetration)`` (N).
     """
 
@@ -340,7 +316,7 @@ class TorsionBar(AbstractElement):
     left: int = eqx.field(static=True)
     right: int = eqx.field(static=True)
     arm_keys: tuple = eqx.field(static=True)  # ((pivot_l, arm_l), (pivot_r, arm_r))
-    axis: Float[Array, 3]
+    axis: Float[Array, "3"]
     rate: Float[Array, ""]  # N*m/rad
 
     def _angle(self, model, poses, body, keys):
@@ -523,7 +499,6 @@ def batch_deflection(kind, model: Model, ext, elems):
         BtRjt = jnp.einsum("nki,nlk->nil", B, Rj)  # B^T Rj^T
         trans = jnp.einsum("nil,nl->ni", BtRjt, d)
         rel = jnp.einsum("nki,nkj->nij", Rj, Ri)  # Rj^T Ri
-
         rot = jnp.einsum("nki,nk->ni", B, jax.vmap(log_so3)(rel))  # B^T log(Rj^T Ri)
         return jnp.concatenate([trans, rot], axis=1)  # (n, 6)
     raise TypeError(kind)

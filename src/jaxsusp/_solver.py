@@ -6,8 +6,8 @@ It plugs into ``optx.root_find`` so that the solution is differentiated with
 The line search tries a fixed ladder of step lengths at once (``vmap``), so the control
 flow is identical for every member of a batch. It accepts the longest step that satisfies
 Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``; the
-Newton step itself is capped in length first. Termination
-is on the residual itself: ``max|f| < atol`` with ``f`` in the solver's scaled units.
+Newton step itself is capped in length first. Termination is on the residual itself:
+``max|f| < atol`` with ``f`` in the solver's scaled units.
 """
 
 from typing import Any

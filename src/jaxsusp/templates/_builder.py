@@ -124,8 +124,6 @@ class AxleBuilder:
                 v = v * np.array([1.0, -1.0, 1.0])
             axis = tuple(float(x) for x in v / np.linalg.norm(v))
         if rigid:
-            if kinematic != "inline":
-                self.spherical(name, body, CHASSIS, point)
             if kinematic == "inline":
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
@@ -138,7 +136,9 @@ class AxleBuilder:
                         hint=h,
                     )
                 )
-            elif kinematic == "universal":
+                return
+            self.spherical(name, body, CHASSIS, point)
+            if kinematic == "universal":
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
                     Orientation(
@@ -343,7 +343,7 @@ def _steering(cfg: Section, rack: int) -> Steering:
         xs, ys = sec.curve("boost", x_name="torsion_bar_torque_Nm", y_name="assist_Nm")
         if xs[0] != 0.0 or ys[0] != 0.0:
             raise sec.error("boost", "the first row must be [0.0, 0.0] (assist is odd in torque)")
-        # Odd extension through zero, so the curve is C1 there.
+        # Odd extension through zero: the C2 spline of odd data has zero curvature there.
         X = [-x for x in xs[:0:-1]] + xs
         Y = [-y for y in ys[:0:-1]] + ys
         boost = Curve(jnp.asarray(X), jnp.asarray(Y))
