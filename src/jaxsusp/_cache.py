@@ -14,6 +14,8 @@ def enable():
         return
     import jax
 
+    if jax.config.jax_compilation_cache_dir:
+        return  # already set (by the caller, or a test's conftest)
     path = os.environ.get("JAX_COMPILATION_CACHE_DIR") or str(
         Path.home() / ".cache" / "jaxsusp" / "xla"
     )

@@ -116,3 +116,53 @@ def plot_eq10_15(e: dict, xlabel: str, title: str, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_targets(problem, before: dict, after: dict, title: str, path):
+    """One panel per optimisation target: the value over its load case before (dashed) and
+    after (solid), the window shaded (or the target value drawn) over the target's range."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(problem.targets)
+    cols = min(3, n)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
+    for i, t in enumerate(problem.targets):
+        ax = axes[i // cols][i % cols]
+        case = problem.cases[problem.case_index[i]]
+        x = np.asarray(case.values)
+        a, b = t.range if t.range is not None else (x.min(), x.max())
+        if t.window is not None:
+            ax.fill_between([a, b], t.window[0], t.window[1], color="tab:green", alpha=0.15)
+            ax.axhline(t.window[0], color="tab:green", lw=0.8, ls=":")
+            ax.axhline(t.window[1], color="tab:green", lw=0.8, ls=":")
+        else:
+            ax.plot([a, b], [t.target, t.target], color="tab:green", lw=1.5)
+            if t.tolerance is not None:
+                ax.fill_between(
+                    [a, b],
+                    t.target - t.tolerance,
+                    t.target + t.tolerance,
+                    color="tab:green",
+                    alpha=0.15,
+                )
+        for aux, style, lab in ((before, "--", "before"), (after, "-", "after")):
+            v = np.asarray(aux["values"][i])[: case.n]
+            for k, side in enumerate(t.sides):
+                color = "tab:blue" if side == "left" else "tab:red"
+                ax.plot(x, v[:, k], style, color=color, lw=1.4, label=f"{lab} {side}")
+        ax.set_xlabel(case.input_label)
+        ax.set_ylabel(t.value)
+        ax.set_title(f"{t.name} @ {t.case}", fontsize=9)
+        ax.grid(True, lw=0.3)
+        if i == 0:
+            ax.legend(fontsize=7)
+    for j in range(n, rows * cols):
+        axes[j // cols][j % cols].axis("off")
+    fig.suptitle(title + "  (shaded: target window)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

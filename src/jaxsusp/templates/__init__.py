@@ -38,6 +38,7 @@ TOP_LEVEL = (
     "arb",
     "vehicle",
     "loadcase",
+    "optimize",
 )
 
 
