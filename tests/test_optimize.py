@@ -1,4 +1,4 @@
-"""The optimiser: gradient against finite differences, a known optimum, bounds, resume, CLI.
+"""The optimiser: gradients against finite differences, a known optimum, bounds, resume, CLI.
 
 All tests share one problem on the double wishbone (two 3-step load cases swept together, eight
 design variables of every kind, twelve value targets): target numbers are data, so a single
@@ -140,6 +140,53 @@ def test_gradient_matches_central_differences(setup):
         assert abs(g[i] - fd) <= 1e-4 * max(abs(fd), 1e-3 * np.max(np.abs(g))), (v.name, g[i], fd)
     # Not vacuous: every variable moves the objective.
     assert np.all(np.abs(g) > 1e-6 * np.max(np.abs(g)))
+
+
+def test_every_value_gradient_matches_central_differences(setup):
+    """d value / d variable for each of the twelve targets' values (r_k, n_k, toe, wheel rate,
+    r_e, n_e, c6,6 at their steps), isolated by giving one target all the weight, by reverse
+    mode through both sweeps (implicit adjoint at every step, the jacfwd that forms C),
+    against central differences of the values themselves."""
+    design, problem, _, z0, _ = setup
+    (_, aux0), _ = problem.value_and_grad(z0)
+    v0 = np.array(
+        [float(np.asarray(v)[np.asarray(m)][0, 0]) for v, m in zip(aux0["values"], problem.masks)]
+    )
+    nt, n = len(problem.targets), problem.n
+    J = np.zeros((nt, n))
+    for i in range(nt):
+        params = dict(problem.params)
+        params["weight"] = np.eye(nt)[i]
+        params["target"] = v0 - np.asarray(problem.params["scale"])  # v - t = scale
+        (_, _), g = problem.value_and_grad(z0, params)
+        J[i] = np.asarray(g) * float(problem.params["scale"][i]) / 2.0
+    h = 1e-5
+    FD = np.zeros((nt, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        vals = []
+        for zz in (z0 + e, z0 - e):
+            (_, aux), _ = problem.value_and_grad(zz)
+            vals.append(
+                [
+                    float(np.asarray(v)[np.asarray(m)][0, 0])
+                    for v, m in zip(aux["values"], problem.masks)
+                ]
+            )
+        FD[:, j] = (np.array(vals[0]) - np.array(vals[1])) / (2 * h)
+    for i, t in enumerate(problem.targets):
+        scale = np.max(np.abs(FD[i]))
+        assert scale > 0, t.label
+        for j, v in enumerate(design.variables):
+            assert abs(J[i, j] - FD[i, j]) <= 1e-5 * scale + 1e-9, (
+                t.label,
+                v.name,
+                J[i, j],
+                FD[i, j],
+            )
+    # Not vacuous: hardpoints move r_k / n_k, rates move the elastic values.
+    assert np.max(np.abs(J[0:2, 0:2])) > 0.1 and np.max(np.abs(J[8:11, 4:6])) > 1e-3
 
 
 def test_converges_to_the_known_optimum_within_bounds(setup):

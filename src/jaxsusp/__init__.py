@@ -28,6 +28,9 @@ from ._loadcases import run as run  # noqa: E402
 from ._loadcases import sweep as sweep  # noqa: E402
 from ._model import Model as Model  # noqa: E402
 from ._model import Poses as Poses  # noqa: E402
+from ._objective import Problem as Problem  # noqa: E402
+from ._objective import load_problem as load_problem  # noqa: E402
+from ._optimize import Optimizer as Optimizer  # noqa: E402
 from .templates import TEMPLATES as TEMPLATES  # noqa: E402
 from .templates import load as load  # noqa: E402
 from .templates import load_loadcases as load_loadcases  # noqa: E402

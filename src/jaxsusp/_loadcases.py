@@ -254,7 +254,6 @@ def _design_state(model: Model) -> State:
     )
 
 
-@eqx.filter_jit
 def _sweep(
     model: Model,
     drivers: Drivers,
@@ -262,27 +261,63 @@ def _sweep(
     base_loads: Loads,
     max_steps: int,
 ):
-    # One scan over the continuation from design to the first operating point and then the
-    # operating points themselves, so the solver is traced (and compiled) once:
-    # - ramp 1 (rows 0..RAMP_STEPS): the design point, then wheels held at their height while
-    #   drivers and the constant `base_loads` go linearly from design to the base point; the
-    #   jack forces there are the base wheel loads;
+    """One load case: :func:`_sweep_cases` with a single case."""
+    add = lambda x: x[None] if eqx.is_array(x) else x  # noqa: E731
+    res = _sweep_cases(model, *jax.tree_util.tree_map(add, (drivers, loads, base_loads)), max_steps)
+    return jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, res)
+
+
+@eqx.filter_jit
+def _sweep_cases(
+    model: Model,
+    drivers: Drivers,
+    loads: Loads,
+    base_loads: Loads,
+    max_steps: int,
+):
+    # Load cases with a leading case axis, solved one after another in a single scan (the
+    # solver is traced and compiled once, whatever the number of cases). Per case:
+    # - ramp 1 (rows 0..RAMP_STEPS): from the design state (the carry is reset at the case's
+    #   first row), wheels held at their height while drivers and the constant `base_loads` go
+    #   linearly from design to the base point; the jack forces there are the base wheel loads;
     # - ramp 2: to the first step's loads (and, where a step's ``force_mode`` is 1, wheels free
     #   under the base wheel load plus the step's ``wheel_force``, which is relative);
     # - the steps, each with C and the characteristic values.
-    n = drivers.steer.shape[0]
-    d1, l1 = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
+    nc, n = drivers.steer.shape
     r1 = jnp.linspace(0.0, 1.0, RAMP_STEPS + 1)
     r2 = jnp.linspace(1.0 / 3.0, 1.0, 3)
     nr = r1.shape[0] + r2.shape[0]
-    frac = jnp.concatenate([r1, r2, jnp.ones(n)])
-    phase = jnp.concatenate([jnp.zeros(r1.shape[0], int), jnp.ones(3, int), jnp.full(n, 2)])
-    pad = lambda x: jnp.concatenate([jnp.broadcast_to(x[:1], (nr,) + x.shape[1:]), x])  # noqa: E731
-    xs = (frac, phase, jax.tree_util.tree_map(pad, (drivers, loads)))
+    rows = nr + n
+    frac = jnp.tile(jnp.concatenate([r1, r2, jnp.ones(n)]), nc)
+    phase = jnp.tile(
+        jnp.concatenate([jnp.zeros(r1.shape[0], int), jnp.ones(3, int), jnp.full(n, 2)]), nc
+    )
+    reset = jnp.tile(jnp.arange(rows) == 0, nc)
+
+    def pad(x):  # (nc, n, ...) -> (nc * rows, ...): the first step repeated through the ramps
+        x = jnp.concatenate([jnp.broadcast_to(x[:, :1], (nc, nr) + x.shape[2:]), x], axis=1)
+        return x.reshape((nc * rows,) + x.shape[2:])
+
+    def per_row(x):  # (nc, ...) -> (nc * rows, ...)
+        x = jnp.asarray(x)
+        return jnp.repeat(x, rows, axis=0)
+
+    xs = (
+        frac,
+        phase,
+        reset,
+        jax.tree_util.tree_map(pad, (drivers, loads)),
+        jax.tree_util.tree_map(per_row, base_loads),
+    )
+    start = _design_state(model)
 
     def body(carry, x):
         prev, fb = carry
-        f, ph, (d, lo) = x
+        f, ph, first, (d, lo), base = x
+        prev = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a, start, prev
+        )
+        fb = jnp.where(first, 0.0, fb)
         ramp1, ramp2 = ph == 0, ph == 1
         scale = jnp.where(ramp1, f, 1.0)
         d = eqx.tree_at(
@@ -297,7 +332,7 @@ def _sweep(
         )
         lo = jax.tree_util.tree_map(
             lambda b, x: jnp.where(ramp1, f * b, jnp.where(ramp2, b + f * (x - b), x)),
-            base_loads,
+            base,
             lo,
         )
         st = _solve(model, d, lo, prev, max_steps)
@@ -316,13 +351,14 @@ def _sweep(
         new = _keep_converged(st, prev)
         return (new, jnp.where(ramp1, new.vertical_force, fb)), (st, C, cv)
 
-    start = _design_state(model)
     _, out = jax.lax.scan(body, (start, jnp.zeros(2)), xs)
-    ref_toe = characteristics_toe(
-        model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
+    out = jax.tree_util.tree_map(
+        lambda x: x.reshape((nc, rows) + x.shape[1:]) if eqx.is_array(x) else x, out
     )
-    states, C, cv = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
-    cv["axle"].update(_ackermann(model, cv, ref_toe))
+    design_rows = jax.tree_util.tree_map(lambda x: x[:, 0] if eqx.is_array(x) else x, out[0])
+    ref_toe = jax.vmap(lambda st: characteristics_toe(model, st))(design_rows)
+    states, C, cv = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    cv["axle"].update(jax.vmap(lambda c, t: _ackermann(model, c, t))(cv, ref_toe))
     return SweepResult(values=cv, C=C, states=states)
 
 

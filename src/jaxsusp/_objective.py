@@ -26,7 +26,7 @@ import numpy as np
 
 from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
-from ._loadcases import _parse_case, _sweep, loadcases_from_config
+from ._loadcases import _parse_case, _sweep_cases, loadcases_from_config
 from ._model import Bushing, batch_deflection, extended
 
 EXPR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:([-+])\s*([A-Za-z_][A-Za-z0-9_]*))?\s*$")
@@ -278,10 +278,10 @@ class Problem:
     """Targets and constraints over a set of load cases, as a function of ``z`` in [0, 1]^n.
 
     The load cases are padded to a common step count (repeating the last step, masked out) and
-    swept together under ``vmap``, so one compiled sweep serves all of them.
+    solved one after another in a single scan, so the solver is traced and compiled once.
     """
 
-    def __init__(self, design, cases, targets, links=(), bushings=(), *, margin=0.1, weight=100.0):
+    def __init__(self, design, cases, targets, links=(), bushings=(), *, margin=0.05, weight=100.0):
         self.design = design
         self.targets = tuple(targets)
         self.links = tuple(links)
@@ -335,6 +335,9 @@ class Problem:
             "weight": np.array([t.weight for t in self.targets]),
         }
         assert all(v.shape == (nt,) for v in self.params.values())
+        # Margin and constraint weight are data too: changing them does not recompile.
+        self.params["margin"] = np.asarray(self.margin)
+        self.params["constraint_weight"] = np.asarray(self.constraint_weight)
         # Identity by default; load_problem() keys a problem by its config text, so problems
         # read from the same config share one traced and compiled objective in a process.
         self.key = ("id", id(self))
@@ -371,7 +374,7 @@ class Problem:
 
     def sweeps(self, model):
         d, lo, base = self.arrays
-        return jax.vmap(lambda d, lo, b: _sweep(model, d, lo, b, 64))(d, lo, base)
+        return _sweep_cases(model, d, lo, base, 64)
 
     def objective(self, z, params):
         """Objective and its parts at `z` (see the module doc)."""
@@ -385,7 +388,7 @@ class Problem:
             values.append(v)
             if t.window is not None:
                 lo, hi = params["lo"][i], params["hi"][i]
-                w = (hi - lo) * self.margin
+                w = (hi - lo) * params["margin"]
                 e = jax.nn.relu(lo + w - v) + jax.nn.relu(v - hi + w)
             else:
                 e = v - params["target"][i]
@@ -393,7 +396,7 @@ class Problem:
             terms.append(params["weight"][i] * jnp.sum(sq) / (m.sum() * len(t.sides)))
         viol = self._violations(model, res)
         cons = [jnp.mean(v**2) for v in viol]
-        f = jnp.sum(jnp.stack(terms)) + self.constraint_weight * sum(cons)
+        f = jnp.sum(jnp.stack(terms)) + params["constraint_weight"] * sum(cons)
         worst = jnp.stack([jnp.max(v) for v in viol]) if viol else jnp.zeros(0)
         f = jnp.where(ok, f, jnp.inf)
         aux = {
@@ -491,7 +494,7 @@ def load_problem(path, settings_override=None):
         weight=settings.constraint_weight,
     )
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    problem.key = ("config", digest, settings.margin, settings.constraint_weight)
+    problem.key = ("config", digest)
     return cfg, model, design, problem, settings
 
 

@@ -54,7 +54,7 @@ class Settings:
     learning_rate: float = 0.05  # Adam: step in units of each variable's range
     max_step: float = 0.2  # largest change of any variable per iteration (fraction of range)
     memory: int = 10  # L-BFGS history
-    margin: float = 0.1  # windows shrunk by this fraction of their width on each side
+    margin: float = 0.05  # windows shrunk by this fraction of their width on each side
     constraint_weight: float = 100.0
     checkpoint_every: int = 5
     gtol: float = 1e-9  # stop when the projected gradient's largest entry is below this
@@ -240,6 +240,9 @@ class Optimizer:
                 # memory and take the projected gradient.
                 opt_state = self.tx.init(jnp.asarray(z))
                 d = -g
+            # Variables at a bound that the direction pushes outward stay there (active set);
+            # the rest of the step is taken as if they were fixed.
+            d = np.where(((z <= 0.0) & (d < 0.0)) | ((z >= 1.0) & (d > 0.0)), 0.0, d)
             big = float(np.max(np.abs(d))) if d.size else 0.0
             if big > s.max_step:
                 d = d * (s.max_step / big)
