@@ -118,11 +118,20 @@ def setup(problem_file):
 
 
 def test_problem_has_every_kind_of_variable(setup):
-    design, problem, *_ = setup
+    design, problem, _, z0, _ = setup
     kinds = [v.kind for v in design.variables]
     assert kinds.count("hardpoint") == 4 and kinds.count("rate") == 3 and kinds.count("curve") == 1
     assert [v.sides for v in design.variables[2:4]] == [("L",), ("R",)]  # split
     assert len(problem.cases) == 2 and problem.P == 3
+    # The two cases solved in one scan give what each gives on its own.
+    (_, aux), _ = problem.value_and_grad(z0)
+    model = design.apply(jnp.asarray(design.x0))
+    for i, case in enumerate(problem.cases):
+        res = jaxsusp.run(model, case)
+        for t, v, k in zip(problem.targets, aux["values"], problem.case_index):
+            if k == i:
+                ref = np.stack([np.asarray(res.values[s][t.terms[0][2]]) for s in t.sides], -1)
+                np.testing.assert_allclose(np.asarray(v)[: case.n], ref, rtol=1e-9, atol=1e-9)
 
 
 def test_gradient_matches_central_differences(setup):

@@ -254,6 +254,55 @@ def _design_state(model: Model) -> State:
     )
 
 
+def _ramped(d, lo, base, f, ph, fb):
+    """A row's drivers and loads: ramp 1 scales drivers and base loads by `f` with the wheels
+    held; ramp 2 goes from the base loads to the step's by `f`, wheels under the base wheel
+    load `fb` plus the step's relative ``wheel_force``; the steps take them as they are."""
+    ramp1, ramp2 = ph == 0, ph == 1
+    scale = jnp.where(ramp1, f, 1.0)
+    d = eqx.tree_at(
+        lambda d: (d.wheel_travel, d.steer, d.force_mode, d.wheel_force),
+        d,
+        (
+            scale * d.wheel_travel,
+            scale * d.steer,
+            jnp.where(ramp1, 0.0, d.force_mode),
+            fb + jnp.where(ramp2, f, 1.0) * d.wheel_force,
+        ),
+    )
+    lo = jax.tree_util.tree_map(
+        lambda b, x: jnp.where(ramp1, f * b, jnp.where(ramp2, b + f * (x - b), x)),
+        base,
+        lo,
+    )
+    return d, lo
+
+
+def _step_outputs(model, st, ph):
+    """C and the characteristic values on step rows (phase 2), zeros on ramp rows."""
+
+    def outputs(st):
+        C = compliance_matrix(model, st)
+        return C, characteristics(model, st, C)
+
+    shapes = jax.eval_shape(outputs, st)
+    return jax.lax.cond(
+        ph == 2,
+        outputs,
+        lambda st: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes),
+        st,
+    )
+
+
+def _ramp_rows(n):
+    r1 = jnp.linspace(0.0, 1.0, RAMP_STEPS + 1)
+    r2 = jnp.linspace(1.0 / 3.0, 1.0, 3)
+    frac = jnp.concatenate([r1, r2, jnp.ones(n)])
+    phase = jnp.concatenate([jnp.zeros(r1.shape[0], int), jnp.ones(3, int), jnp.full(n, 2)])
+    return frac, phase, r1.shape[0] + r2.shape[0]
+
+
+@eqx.filter_jit
 def _sweep(
     model: Model,
     drivers: Drivers,
@@ -261,10 +310,36 @@ def _sweep(
     base_loads: Loads,
     max_steps: int,
 ):
-    """One load case: :func:`_sweep_cases` with a single case."""
-    add = lambda x: x[None] if eqx.is_array(x) else x  # noqa: E731
-    res = _sweep_cases(model, *jax.tree_util.tree_map(add, (drivers, loads, base_loads)), max_steps)
-    return jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, res)
+    # One scan over the continuation from design to the first operating point and then the
+    # operating points themselves, so the solver is traced (and compiled) once:
+    # - ramp 1 (rows 0..RAMP_STEPS): the design point, then wheels held at their height while
+    #   drivers and the constant `base_loads` go linearly from design to the base point; the
+    #   jack forces there are the base wheel loads;
+    # - ramp 2: to the first step's loads (and, where a step's ``force_mode`` is 1, wheels free
+    #   under the base wheel load plus the step's ``wheel_force``, which is relative);
+    # - the steps, each with C and the characteristic values.
+    n = drivers.steer.shape[0]
+    frac, phase, nr = _ramp_rows(n)
+    pad = lambda x: jnp.concatenate([jnp.broadcast_to(x[:1], (nr,) + x.shape[1:]), x])  # noqa: E731
+    xs = (frac, phase, jax.tree_util.tree_map(pad, (drivers, loads)))
+
+    def body(carry, x):
+        prev, fb = carry
+        f, ph, (d, lo) = x
+        d, lo = _ramped(d, lo, base_loads, f, ph, fb)
+        st = _solve(model, d, lo, prev, max_steps)
+        C, cv = _step_outputs(model, st, ph)
+        new = _keep_converged(st, prev)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb)), (st, C, cv)
+
+    start = _design_state(model)
+    _, out = jax.lax.scan(body, (start, jnp.zeros(2)), xs)
+    ref_toe = characteristics_toe(
+        model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
+    )
+    states, C, cv = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    cv["axle"].update(_ackermann(model, cv, ref_toe))
+    return SweepResult(values=cv, C=C, states=states)
 
 
 @eqx.filter_jit
@@ -275,39 +350,24 @@ def _sweep_cases(
     base_loads: Loads,
     max_steps: int,
 ):
-    # Load cases with a leading case axis, solved one after another in a single scan (the
-    # solver is traced and compiled once, whatever the number of cases). Per case:
-    # - ramp 1 (rows 0..RAMP_STEPS): from the design state (the carry is reset at the case's
-    #   first row), wheels held at their height while drivers and the constant `base_loads` go
-    #   linearly from design to the base point; the jack forces there are the base wheel loads;
-    # - ramp 2: to the first step's loads (and, where a step's ``force_mode`` is 1, wheels free
-    #   under the base wheel load plus the step's ``wheel_force``, which is relative);
-    # - the steps, each with C and the characteristic values.
+    """Load cases with a leading case axis (same step count), solved one after another in a
+    single scan: each case is :func:`_sweep`'s continuation, started from the design state (the
+    carry is reset at its first row). The solver is traced and compiled once whatever the
+    number of cases, which is what the optimiser needs."""
     nc, n = drivers.steer.shape
-    r1 = jnp.linspace(0.0, 1.0, RAMP_STEPS + 1)
-    r2 = jnp.linspace(1.0 / 3.0, 1.0, 3)
-    nr = r1.shape[0] + r2.shape[0]
+    frac, phase, nr = _ramp_rows(n)
     rows = nr + n
-    frac = jnp.tile(jnp.concatenate([r1, r2, jnp.ones(n)]), nc)
-    phase = jnp.tile(
-        jnp.concatenate([jnp.zeros(r1.shape[0], int), jnp.ones(3, int), jnp.full(n, 2)]), nc
-    )
-    reset = jnp.tile(jnp.arange(rows) == 0, nc)
 
     def pad(x):  # (nc, n, ...) -> (nc * rows, ...): the first step repeated through the ramps
         x = jnp.concatenate([jnp.broadcast_to(x[:, :1], (nc, nr) + x.shape[2:]), x], axis=1)
         return x.reshape((nc * rows,) + x.shape[2:])
 
-    def per_row(x):  # (nc, ...) -> (nc * rows, ...)
-        x = jnp.asarray(x)
-        return jnp.repeat(x, rows, axis=0)
-
     xs = (
-        frac,
-        phase,
-        reset,
+        jnp.tile(frac, nc),
+        jnp.tile(phase, nc),
+        jnp.tile(jnp.arange(rows) == 0, nc),
         jax.tree_util.tree_map(pad, (drivers, loads)),
-        jax.tree_util.tree_map(per_row, base_loads),
+        jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x), rows, axis=0), base_loads),
     )
     start = _design_state(model)
 
@@ -318,38 +378,11 @@ def _sweep_cases(
             lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a, start, prev
         )
         fb = jnp.where(first, 0.0, fb)
-        ramp1, ramp2 = ph == 0, ph == 1
-        scale = jnp.where(ramp1, f, 1.0)
-        d = eqx.tree_at(
-            lambda d: (d.wheel_travel, d.steer, d.force_mode, d.wheel_force),
-            d,
-            (
-                scale * d.wheel_travel,
-                scale * d.steer,
-                jnp.where(ramp1, 0.0, d.force_mode),
-                fb + jnp.where(ramp2, f, 1.0) * d.wheel_force,
-            ),
-        )
-        lo = jax.tree_util.tree_map(
-            lambda b, x: jnp.where(ramp1, f * b, jnp.where(ramp2, b + f * (x - b), x)),
-            base,
-            lo,
-        )
+        d, lo = _ramped(d, lo, base, f, ph, fb)
         st = _solve(model, d, lo, prev, max_steps)
-
-        def outputs(st):
-            C = compliance_matrix(model, st)
-            return C, characteristics(model, st, C)
-
-        shapes = jax.eval_shape(outputs, st)
-        C, cv = jax.lax.cond(
-            ph == 2,
-            outputs,
-            lambda st: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes),
-            st,
-        )
+        C, cv = _step_outputs(model, st, ph)
         new = _keep_converged(st, prev)
-        return (new, jnp.where(ramp1, new.vertical_force, fb)), (st, C, cv)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb)), (st, C, cv)
 
     _, out = jax.lax.scan(body, (start, jnp.zeros(2)), xs)
     out = jax.tree_util.tree_map(
