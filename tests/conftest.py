@@ -4,10 +4,16 @@ from pathlib import Path
 import jax
 
 jax.config.update("jax_enable_x64", True)
-# Persistent XLA cache: repeated runs on one machine skip recompiling (results unaffected).
-CACHE = os.environ.get("JAXSUSP_XLA_CACHE", str(Path.home() / ".cache" / "jaxsusp" / "xla"))
-jax.config.update("jax_compilation_cache_dir", CACHE)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+# No persistent XLA cache in the tests, for this process or the CLI subprocesses it starts: in
+# a long test process, writing some executables to the cache has crashed jaxlib (a segfault in
+# put_executable_and_time), and CI starts cold anyway. JAXSUSP_TEST_CACHE=DIR turns it on for
+# quicker local reruns.
+CACHE = os.environ.get("JAXSUSP_TEST_CACHE")
+if CACHE:
+    jax.config.update("jax_compilation_cache_dir", CACHE)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+else:
+    os.environ["JAXSUSP_NO_CACHE"] = "1"
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

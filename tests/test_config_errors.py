@@ -95,7 +95,8 @@ def test_missing_file_and_bad_toml(tmp_path):
 
 def _cli(*args):
     env = dict(os.environ)
-    env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
+    if CACHE:
+        env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
     return subprocess.run(
         [sys.executable, "-m", "jaxsusp.sweep", *map(str, args)],
         capture_output=True,

@@ -116,7 +116,8 @@ def test_duplicate_names(tmp_path):
 
 def _cli(*args, cwd=ROOT):
     env = dict(os.environ)
-    env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
+    if CACHE:
+        env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
     return subprocess.run(
         [sys.executable, "-m", "jaxsusp.sweep", *map(str, args)],
         capture_output=True,
