@@ -7,7 +7,6 @@ persistent cache, the CLI runs in subprocesses).
 """
 
 import os
-import signal
 import subprocess
 import sys
 
@@ -284,7 +283,7 @@ def test_cli_ctrl_c_writes_the_best_design_and_resume_finishes(
     def ctrl_c(self, state):  # the user presses Ctrl-C after the second iteration
         real(self, state)
         if state["iteration"] == 2:
-            os.kill(os.getpid(), signal.SIGINT)
+            raise KeyboardInterrupt  # what Python's SIGINT handler raises
 
     monkeypatch.setattr(cli.Progress, "__call__", ctrl_c)
     assert cli.main(argv + ["--iterations", "40"]) == 130
