@@ -184,7 +184,9 @@ def parse_bushing_limits(sec: Section, cfg: Section, model) -> tuple:
     raw = sec.data.get("bushing", [])
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise sec.error("bushing", "expected [[optimize.bushing]] tables")
-    names = sorted({e.name[2:] for e in model.elements if isinstance(e, Bushing)})
+    from ._design import bushing_names
+
+    names = bushing_names(model)
     for n, data in enumerate(raw):
         t = Section(data, f"[[optimize.bushing]] #{n + 1}", sec.file)
         t.check_keys(("name", "max_deflection", "max_rotation"), required=("name",))
