@@ -12,12 +12,12 @@ picks the generalized-force rows of the wheel carriers and the rack.
 """
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._equilibrium import F0, K0, State, residual_released
 from ._model import Model
+from ._sparse import residual_pattern, sparse_jacobian
 
 
 def _dof_rows(model: Model):
@@ -31,7 +31,8 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
     """Jacobian of the released residual at the state (scaled units)."""
     nq = 6 * model.n_bodies
     y0 = jnp.concatenate([jnp.zeros(nq), state.lam / K0])
-    return jax.jacfwd(lambda y: residual_released(model, state, y))(y0)
+    f = lambda y: residual_released(model, state, y)  # noqa: E731
+    return sparse_jacobian(f, residual_pattern(model, drivers=False))(y0)
 
 
 @eqx.filter_jit

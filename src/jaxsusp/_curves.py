@@ -25,6 +25,10 @@ class Curve(eqx.Module):
     y: Float[Array, " n"]
 
     def second_derivatives(self):
+        """Knot curvatures of the natural spline: the tridiagonal system solved by the Thomas
+        algorithm, unrolled over the (static, few) knots so that it is plain arithmetic that
+        XLA fuses (a LAPACK call per evaluation would dominate the residual under ``vmap``).
+        The system is symmetric and strictly diagonally dominant, so no pivoting is needed."""
         x, y = self.x, self.y
         n = x.shape[0]
         if n < 3:
@@ -33,16 +37,29 @@ class Curve(eqx.Module):
         d = (y[1:] - y[:-1]) / h
         rhs = 6.0 * (d[1:] - d[:-1])
         main = 2.0 * (h[:-1] + h[1:])
-        A = jnp.diag(main) + jnp.diag(h[1:-1], 1) + jnp.diag(h[1:-1], -1)
-        inner = jnp.linalg.solve(A, rhs)
-        z = jnp.zeros((1,), y.dtype)
-        return jnp.concatenate([z, inner, z])
+        off = h[1:-1]
+        m = n - 2
+        cp, dp = [None] * m, [None] * m
+        cp[0] = off[0] / main[0] if m > 1 else None
+        dp[0] = rhs[0] / main[0]
+        for k in range(1, m):
+            den = main[k] - off[k - 1] * cp[k - 1]
+            cp[k] = off[k] / den if k < m - 1 else None
+            dp[k] = (rhs[k] - off[k - 1] * dp[k - 1]) / den
+        inner = [None] * m
+        inner[m - 1] = dp[m - 1]
+        for k in range(m - 2, -1, -1):
+            inner[k] = dp[k] - cp[k] * inner[k + 1]
+        z = jnp.zeros((), y.dtype)
+        return jnp.stack([z, *inner, z])
 
     def __call__(self, q):
         x, y = self.x, self.y
         M = self.second_derivatives()
         n = x.shape[0]
-        i = jnp.clip(jnp.searchsorted(x, q, side="right") - 1, 0, n - 2)
+        # The interval: the number of inner knots at or below q (a comparison per knot,
+        # which vectorises; a binary search is a loop per evaluation).
+        i = jnp.sum(q >= x[1:-1], dtype=int) if n > 2 else jnp.zeros((), int)
         x0, x1 = x[i], x[i + 1]
         h = x1 - x0
         a, b = x1 - q, q - x0

@@ -42,6 +42,7 @@ from ._model import (
 )
 from ._rotation import exp_so3, left_jacobian
 from ._solver import DampedNewton
+from ._sparse import residual_pattern, sparse_jacobian
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
@@ -168,6 +169,24 @@ def loaded_radius(model: Model, wheel_index: int, vertical_force):
     return w.loaded_radius - vertical_force / w.tyre_rate
 
 
+def geometry(model: Model, ref: Poses, dq):
+    """Deflections of the elements (per batched kind, then one by one), joint equations, rack
+    travel and wheel-centre heights at the poses ``ref`` moved by ``dq``; and the poses."""
+    rack = model.rack
+    rack_y0 = model.points[model.body_ref[rack]][1]
+    jgroups, jrest = grouped(model.joints, BATCHED_JOINTS)
+    egroups, erest = grouped(model.elements, BATCHED_ELEMENTS)
+    poses = compose(ref, dq)
+    ext = extended(model, poses)
+    d = tuple(batch_deflection(k, model, ext, es) for k, es in egroups)
+    d += tuple(e.deflection(model, poses) for e in erest)
+    g = tuple(batch_residual(k, model, ext, js) for k, js in jgroups)
+    g += tuple(j.residual(model, poses) for j in jrest)
+    u = poses.p[rack, 1] - rack_y0
+    zc = jnp.stack([poses.p[w.carrier, 2] for w in model.wheels])
+    return (d, g, u, zc), poses
+
+
 def generalized_forces(model: Model, ref: Poses, dq, lam, up, phi_sw, loads: Loads):
     """Sum of all generalized forces on the bodies (SI) and the joint equations.
 
@@ -175,23 +194,8 @@ def generalized_forces(model: Model, ref: Poses, dq, lam, up, phi_sw, loads: Loa
     load here; ``phi_sw`` the steering-wheel angle (rad).
     """
     nb = model.n_bodies
-    rack = model.rack
-    rack_y0 = model.points[model.body_ref[rack]][1]
-    jgroups, jrest = grouped(model.joints, BATCHED_JOINTS)
     egroups, erest = grouped(model.elements, BATCHED_ELEMENTS)
-
-    def geometry(dq):
-        poses = compose(ref, dq)
-        ext = extended(model, poses)
-        d = tuple(batch_deflection(k, model, ext, es) for k, es in egroups)
-        d += tuple(e.deflection(model, poses) for e in erest)
-        g = tuple(batch_residual(k, model, ext, js) for k, js in jgroups)
-        g += tuple(j.residual(model, poses) for j in jrest)
-        u = poses.p[rack, 1] - rack_y0
-        zc = jnp.stack([poses.p[w.carrier, 2] for w in model.wheels])
-        return (d, g, u, zc), poses
-
-    (d, g, u, zc), vjp, poses = jax.vjp(geometry, dq, has_aux=True)
+    (d, g, u, zc), vjp, poses = jax.vjp(lambda q: geometry(model, ref, q), dq, has_aux=True)
     ng = len(egroups)
     cot_d = tuple(-batch_force(k, es, di) for (k, es), di in zip(egroups, d[:ng]))
     cot_d += tuple(-e.force(di) for e, di in zip(erest, d[ng:]))
@@ -271,9 +275,10 @@ def _initial_guess(model: Model, init: State | None):
 def _solve(model, drivers, loads, init, max_steps):
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)
+    pattern = residual_pattern(model)
     sol = optx.root_find(
         _residual_solve,
-        DampedNewton(atol=ATOL),
+        DampedNewton(atol=ATOL, jacobian=lambda f, y: sparse_jacobian(f, pattern)(y)),
         y0,
         args=(model, ref, drivers, loads),
         adjoint=optx.ImplicitAdjoint(),

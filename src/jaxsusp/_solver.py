@@ -10,6 +10,7 @@ Newton step itself is capped in length first. Termination is on the residual its
 ``max|f| < atol`` with ``f`` in the solver's scaled units.
 """
 
+from collections.abc import Callable
 from typing import Any
 
 import equinox as eqx
@@ -36,6 +37,8 @@ class DampedNewton(optx.AbstractRootFinder):
     - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
     - `ladder`: number of halvings tried by the line search.
     - `max_step`: the largest Newton step (max-norm, scaled units) before the line search.
+    - `jacobian`: ``jacobian(f, y)``, the Jacobian of ``f`` at ``y``; default ``jax.jacfwd``
+      (the axle passes its sparse, coloured one).
     """
 
     rtol: float = 0.0
@@ -43,6 +46,7 @@ class DampedNewton(optx.AbstractRootFinder):
     norm: Any = optx.max_norm
     ladder: int = 10
     max_step: float = 0.1
+    jacobian: Callable | None = None
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
         del options, aux_struct, tags
@@ -60,7 +64,7 @@ class DampedNewton(optx.AbstractRootFinder):
             return fn(z, args)[0]
 
         fx, aux = fn(y, args)
-        J = jax.jacfwd(f_only)(y)
+        J = jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(f_only, y)
         sol = lx.linear_solve(lx.MatrixLinearOperator(J), fx, lx.LU(), throw=False)
         diff = sol.value
         # Cap the step length (scaled units: 0.1 m, 0.1 rad, 10 kN): near a singular

@@ -1,0 +1,467 @@
+"""jaxsusp benchmarks: batched sweeps, gradients, and the baseline a user would otherwise write.
+
+``python -m benchmarks`` (or ``python benchmarks/run.py``) measures, in one process and one
+run, so every ratio compares figures taken side by side on the same machine:
+
+1. throughput: operating points per second (equilibrium + compliance matrix + every
+   characteristic value) of one sweep per template and of ``vmap`` over 1, 16, 256 and 1024
+   designs; tracing and compiling are timed apart from running;
+2. gradient: the reverse-mode gradient of a sweep objective with respect to every hardpoint
+   coordinate of the axle, as a ratio to the forward sweep, and central finite differences
+   of the same compiled forward sweep beside it;
+3. baseline: SciPy ``root`` (MINPACK ``hybr``) on the same residual per operating point, the
+   compliance matrix by central finite differences of the equilibrium (36 more solves), and
+   jaxsusp itself called point by point from Python (no ``scan``, no ``vmap``) and with
+   ``jax.disable_jit`` (op by op);
+4. peak memory: the XLA buffers of each compiled function and the process's peak RSS.
+
+It prints a table and writes everything as JSON (``--json``). ``--small`` is the CI mode:
+one template, 16 designs, two baseline points; with ``--floor X`` it exits 1 when the
+batched speed-up over the SciPy baseline is below ``X``. See ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("JAXSUSP_NO_CACHE", "1")  # compile times are cold ones
+
+import equinox as eqx  # noqa: E402
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy.optimize  # noqa: E402
+
+import jaxsusp  # noqa: E402
+from jaxsusp import _equilibrium as E  # noqa: E402
+from jaxsusp._compliance import _dof_rows, compliance_matrix  # noqa: E402
+from jaxsusp._loadcases import RAMP_STEPS, _sweep  # noqa: E402
+from jaxsusp._objective import errors_as_nan  # noqa: E402
+from jaxsusp._sparse import n_colours  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATES = ("double_wishbone", "macpherson", "multilink_front")
+MAX_STEPS = 64
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def machine() -> dict:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "device": str(jax.devices()[0]),
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+
+
+def compile_fn(fn, *args):
+    """Trace+lower and compile apart; return (compiled, trace_s, compile_s, xla_mib)."""
+    t0 = time.perf_counter()
+    lowered = jax.jit(fn).lower(*args)
+    t1 = time.perf_counter()
+    compiled = lowered.compile()
+    t2 = time.perf_counter()
+    mem = None
+    try:
+        ma = compiled.memory_analysis()
+        mem = (
+            ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes
+        ) / 2**20
+    except Exception:  # noqa: BLE001 - not every backend reports it
+        pass
+    return compiled, t1 - t0, t2 - t1, mem
+
+
+def run_time(compiled, *args, min_time=1.0, max_reps=5) -> float:
+    """Median wall time of a compiled call (at least one call, more while under min_time)."""
+    times = []
+    while True:
+        t = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        times.append(time.perf_counter() - t)
+        if len(times) >= max_reps or sum(times) >= min_time:
+            return statistics.median(times)
+
+
+def travel_case(n: int, travel: float = 50.0):
+    """Parallel wheel travel from -travel to +travel in n steps, rack held."""
+    wt = np.linspace(-travel, travel, n)
+    drivers = jax.vmap(lambda w: E.Drivers((w, w), 0.0))(jnp.asarray(wt))
+    loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), E.Loads())
+    return wt, drivers, loads, E.Loads()
+
+
+def designs(model, b: int, spread_mm: float = 1.0, seed: int = 0):
+    """``b`` designs: every hardpoint moved by up to ``spread_mm`` (uniform, each axis)."""
+    keys = sorted(model.points)
+    rng = np.random.default_rng(seed)
+    return {
+        k: jnp.asarray(np.asarray(model.points[k]) + rng.uniform(-1, 1, (b, 3)) * spread_mm * 1e-3)
+        for k in keys
+    }
+
+
+def with_points(model, pts):
+    return eqx.tree_at(lambda m: m.points, model, pts)
+
+
+# --------------------------------------------------------------------------- 1. throughput
+
+
+def bench_throughput(name, model, n_steps, batches, log) -> dict:
+    wt, drivers, loads, base = travel_case(n_steps)
+    out = {"steps": n_steps, "rows_per_sweep": n_steps + RAMP_STEPS + 4, "batches": {}}
+
+    def one(pts):
+        res = _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+        return res.values, res.C, res.converged
+
+    pts0 = dict(model.points)
+    compiled, tr, co, mem = compile_fn(one, pts0)
+    t = run_time(compiled, pts0)
+    ok = bool(np.all(compiled(pts0)[2]))
+    out["single"] = {
+        "trace_s": tr,
+        "compile_s": co,
+        "run_s": t,
+        "points_per_s": n_steps / t,
+        "xla_mib": mem,
+        "converged": ok,
+    }
+    log(f"  {name}: one sweep of {n_steps}: {n_steps / t:8.0f} op/s (compile {tr + co:.0f} s)")
+    for b in batches:
+        pts = designs(model, b)
+        compiled, tr, co, mem = compile_fn(jax.vmap(one), pts)
+        t = run_time(compiled, pts, min_time=0.5, max_reps=3)
+        conv = float(np.mean(compiled(pts)[2]))
+        out["batches"][str(b)] = {
+            "trace_s": tr,
+            "compile_s": co,
+            "run_s": t,
+            "points_per_s": b * n_steps / t,
+            "xla_mib": mem,
+            "converged_fraction": conv,
+        }
+        log(
+            f"  {name}: vmap over {b:5d} designs: {b * n_steps / t:8.0f} op/s "
+            f"(compile {tr + co:.0f} s, run {t:.2f} s)"
+        )
+    out["peak_rss_mib"] = peak_rss_mib()
+    return out
+
+
+# --------------------------------------------------------------------------- 2. gradient
+
+
+def sweep_objective(model, drivers, loads, base):
+    """A sweep objective of the optimiser's kind: squared characteristic values (mm, deg)."""
+
+    def J(delta):
+        pts = {k: model.points[k] + delta[k] for k in model.points}
+        res = _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+        v = res.values
+        terms = [v[s][k] for s in ("left", "right") for k in ("r_k_mm", "n_k_mm", "r_e_mm")]
+        terms.append(v["left"]["toe_deg"] * 100.0)
+        return sum(jnp.mean(x**2) for x in terms)
+
+    return J
+
+
+def bench_gradient(name, model, n_steps, fd_vars, log) -> dict:
+    wt, drivers, loads, base = travel_case(n_steps)
+    J = sweep_objective(model, drivers, loads, base)
+    delta = {k: jnp.zeros(3) for k in model.points}
+    n = 3 * len(delta)
+    with errors_as_nan():
+        fwd, ftr, fco, fmem = compile_fn(J, delta)
+        grad, gtr, gco, gmem = compile_fn(jax.value_and_grad(J), delta)
+    tf = run_time(fwd, delta)
+    tg = run_time(grad, delta)
+    g = grad(delta)[1]
+    # Central differences of the same compiled forward sweep, on `fd_vars` coordinates.
+    keys = sorted(delta)
+    h = 1e-6  # m
+    t = time.perf_counter()
+    fd = []
+    for k in range(fd_vars):
+        key, axis = keys[k // 3], k % 3
+        e = {kk: jnp.zeros(3) for kk in keys}
+        ep = dict(e, **{key: e[key].at[axis].set(h)})
+        em = dict(e, **{key: e[key].at[axis].set(-h)})
+        fd.append((float(fwd(ep)) - float(fwd(em))) / (2 * h))
+    t_fd = (time.perf_counter() - t) / fd_vars * n
+    ad = [float(g[keys[k // 3]][k % 3]) for k in range(fd_vars)]
+    scale = max(1e-30, max(abs(x) for x in ad))
+    fd_err = max(abs(a - b) for a, b in zip(ad, fd)) / scale
+    out = {
+        "steps": n_steps,
+        "variables": n,
+        "forward_s": tf,
+        "gradient_s": tg,
+        "ratio": tg / tf,
+        "forward_compile_s": ftr + fco,
+        "gradient_trace_s": gtr,
+        "gradient_compile_s": gco,
+        "gradient_xla_mib": gmem,
+        "forward_xla_mib": fmem,
+        "fd_gradient_s": t_fd,
+        "fd_over_ad": t_fd / tg,
+        "fd_vars_measured": fd_vars,
+        "fd_vs_ad_max_rel_error": fd_err,
+        "peak_rss_mib": peak_rss_mib(),
+    }
+    log(
+        f"  {name}: gradient wrt {n} coordinates: {tg:.2f} s = {tg / tf:.2f} x forward "
+        f"({tf:.2f} s); central differences {t_fd:.1f} s ({t_fd / tg:.0f} x)"
+    )
+    return out
+
+
+# --------------------------------------------------------------------------- 3. baseline
+
+
+def _state(model, ref, y, drivers, loads):
+    dq, lam, up, phi = E._unpack(model, jnp.asarray(y))
+    return E.State(
+        poses=E.compose(ref, dq),
+        lam=lam,
+        vertical_force=up,
+        phi_sw=phi,
+        drivers=drivers,
+        loads=loads,
+        result=jnp.array(0),
+        residual=jnp.zeros(()),
+        steps=jnp.zeros((), int),
+    )
+
+
+def bench_baseline(name, model, n_points, n_steps, api_points, eager_points, log) -> dict:
+    """What a Python user without jaxsusp's batching and AD would write, on the same residual.
+
+    Per operating point: ``scipy.optimize.root(method="hybr")`` (MINPACK, its own
+    finite-difference Jacobian) on the solver residual, from the previous point's solution;
+    then the compliance matrix by central differences: 36 more ``root`` solves of the
+    released residual under +-10 N (N*m) at each of the 18 DOFs. The residual is jaxsusp's own,
+    compiled, called with NumPy arrays (a NumPy rewrite would be slower, not faster).
+    """
+    wt, _, _, _ = travel_case(n_steps)
+    res_solve = jax.jit(lambda y, p, R, d, lo: E._residual_solve(y, (model, E.Poses(p, R), d, lo)))
+    res_rel = jax.jit(lambda y, st: E.residual_released(model, st, y))
+    rows = np.asarray(_dof_rows(model))
+    nq = 6 * model.n_bodies
+    lo = E.Loads()
+    ref = model.design_poses()
+    y = np.asarray(E._initial_guess(model, None))
+    # Warm up (compile) both residuals outside the timing.
+    st0 = _state(model, ref, y, E.Drivers(), lo)
+    res_solve(jnp.asarray(y), ref.p, ref.R, E.Drivers(), lo).block_until_ready()
+    res_rel(jnp.zeros(nq + E.n_joint_eqs(model)), st0).block_until_ready()
+    opts = {"xtol": 1e-13, "maxfev": 20000}
+    # From design to the first point (not timed, as jaxsusp's ramp is timed but not counted).
+    times, c_err, n_fev = [], [], 0
+    pts = list(range(n_points))
+    for k in [-1] + pts:
+        w = wt[max(k, 0)]
+        d = E.Drivers((w, w), 0.0)
+        t = time.perf_counter()
+        sol = scipy.optimize.root(
+            lambda yy: np.asarray(res_solve(yy, ref.p, ref.R, d, lo)), y, method="hybr", **opts
+        )
+        n_fev += sol.nfev
+        st = _state(model, ref, sol.x, d, lo)
+        # C by central differences of the released equilibrium.
+        y0 = np.concatenate([np.zeros(nq), np.asarray(st.lam) / E.K0])
+        C = np.zeros((18, 18))
+        for j in range(18):
+            h = 10.0  # N or N*m
+            x = []
+            for s in (1.0, -1.0):
+                ext = np.zeros_like(y0)
+                ext[rows[j]] = s * h / E.F0
+
+                def f(yy, ext=ext):
+                    return np.asarray(res_rel(jnp.asarray(yy), st)) + ext
+
+                r = scipy.optimize.root(f, y0, method="hybr", **opts)
+                n_fev += r.nfev
+                x.append(r.x[rows])
+            C[:, j] = (x[0] - x[1]) / (2 * h)
+        cv = jaxsusp.characteristics(model, st, jnp.asarray(C))
+        jax.block_until_ready(cv)
+        dt = time.perf_counter() - t
+        if k >= 0:
+            times.append(dt)
+            Cj = np.asarray(compliance_matrix(model, jaxsusp.solve(model, (w, w))))
+            c_err.append(float(np.max(np.abs(C - Cj)) / np.max(np.abs(Cj))))
+        ref, y = st.poses, np.concatenate([np.zeros(nq), sol.x[nq:]])
+    t_pt = statistics.mean(times)
+    out = {
+        "scipy_points": n_points,
+        "scipy_s_per_point": t_pt,
+        "scipy_points_per_s": 1.0 / t_pt,
+        "scipy_residual_calls_per_point": n_fev / (n_points + 1),
+        "scipy_C_max_rel_error": max(c_err),
+    }
+    log(
+        f"  {name}: SciPy root + finite-difference C: {1.0 / t_pt:8.2f} op/s "
+        f"({t_pt:.2f} s per point; C within {max(c_err):.1e} of jaxsusp's)"
+    )
+    # jaxsusp called point by point from Python: each call compiled once, no scan, no vmap.
+    state = jaxsusp.solve(model, (wt[0], wt[0]))
+    jax.block_until_ready(jaxsusp.characteristics(model, state, compliance_matrix(model, state)))
+    t = time.perf_counter()
+    for w in wt[:api_points]:
+        state = jaxsusp.solve(model, (w, w), init=state)
+        C = compliance_matrix(model, state)
+        jax.block_until_ready(jaxsusp.characteristics(model, state, C))
+    t_api = (time.perf_counter() - t) / api_points
+    out["api_points"] = api_points
+    out["api_points_per_s"] = 1.0 / t_api
+    log(f"  {name}: jaxsusp point by point (no scan/vmap): {1.0 / t_api:8.1f} op/s")
+    if eager_points:
+        with jax.disable_jit():
+            t = time.perf_counter()
+            for w in wt[:eager_points]:
+                st = jaxsusp.solve(model, (w, w), init=state, throw=False)
+                C = compliance_matrix(model, st)
+                jax.block_until_ready(jaxsusp.characteristics(model, st, C))
+            t_eager = (time.perf_counter() - t) / eager_points
+        out["eager_points"] = eager_points
+        out["eager_points_per_s"] = 1.0 / t_eager
+        log(f"  {name}: jaxsusp op by op (jax.disable_jit): {1.0 / t_eager:8.3f} op/s")
+    out["peak_rss_mib"] = peak_rss_mib()
+    return out
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n")[0])
+    ap.add_argument("--small", action="store_true", help="CI mode: one template, 16 designs")
+    ap.add_argument("--templates", nargs="+", choices=TEMPLATES, help="default: all (small: one)")
+    ap.add_argument("--batches", type=int, nargs="+", help="designs per vmap (default 1 16 256 1024)")
+    ap.add_argument("--steps", type=int, default=41, help="steps per sweep (default 41)")
+    ap.add_argument("--json", type=Path, help="write the results here (default benchmarks/results/)")
+    ap.add_argument("--floor", type=float, help="exit 1 if batched / SciPy speed-up is below this")
+    ap.add_argument("--no-gradient", action="store_true")
+    a = ap.parse_args(argv)
+    small = a.small
+    templates = a.templates or (("double_wishbone",) if small else TEMPLATES)
+    batches = a.batches or ([16] if small else [1, 16, 256, 1024])
+    steps = 11 if small and a.steps == 41 else a.steps
+    if steps < 2 or any(b < 1 for b in batches):
+        print("benchmarks: --steps must be >= 2 and --batches >= 1", file=sys.stderr)
+        return 2
+
+    def log(msg):
+        print(msg, flush=True)
+
+    results = {"mode": "small" if small else "full", "machine": machine(), "templates": {}}
+    log(f"jaxsusp benchmarks ({results['mode']}) on {results['machine']['cpu']}, "
+        f"{results['machine']['cores']} cores, JAX {jax.__version__}")
+    t_all = time.perf_counter()
+    for name in templates:
+        model = jaxsusp.load(ROOT / "configs" / f"{name}.toml")
+        r = {
+            "bodies": model.n_bodies,
+            "unknowns": 6 * model.n_bodies + E.n_joint_eqs(model) + 3,
+            "jacobian_colours": n_colours(model),
+        }
+        log(f"{name}: {r['unknowns']} unknowns, Jacobian in {r['jacobian_colours']} directions")
+        r["throughput"] = bench_throughput(name, model, steps, batches, log)
+        if not (small or a.no_gradient):
+            r["gradient"] = bench_gradient(name, model, steps, 6, log)
+        r["baseline"] = bench_baseline(
+            name,
+            model,
+            n_points=2 if small else 4,
+            n_steps=steps,
+            api_points=steps,
+            eager_points=0 if small else 1,
+            log=log,
+        )
+        best = max(v["points_per_s"] for v in r["throughput"]["batches"].values())
+        base = r["baseline"]
+        r["ratios"] = {
+            "batched_over_scipy": best / base["scipy_points_per_s"],
+            "single_sweep_over_scipy": r["throughput"]["single"]["points_per_s"]
+            / base["scipy_points_per_s"],
+            "batched_over_api_loop": best / base["api_points_per_s"],
+            "single_sweep_over_api_loop": r["throughput"]["single"]["points_per_s"]
+            / base["api_points_per_s"],
+        }
+        if "eager_points_per_s" in base:
+            r["ratios"]["batched_over_eager"] = best / base["eager_points_per_s"]
+        results["templates"][name] = r
+        jax.clear_caches()
+    results["total_s"] = time.perf_counter() - t_all
+    results["peak_rss_mib"] = peak_rss_mib()
+    print_table(results, log)
+    path = a.json or (
+        ROOT / "benchmarks" / "results" / f"{results['mode']}-{time.strftime('%Y%m%d-%H%M%S')}.json"
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(results, indent=2))
+    tmp.replace(path)
+    log(f"wrote {path}")
+    if a.floor is not None:
+        worst = min(r["ratios"]["batched_over_scipy"] for r in results["templates"].values())
+        if worst < a.floor:
+            log(f"FAIL: batched speed-up over the SciPy baseline {worst:.1f}x < floor {a.floor}x")
+            return 1
+        log(f"ok: batched speed-up over the SciPy baseline {worst:.1f}x >= floor {a.floor}x")
+    return 0
+
+
+def print_table(results, log):
+    log("")
+    log(
+        f"{'template':16s} {'1 sweep':>9s} {'best vmap':>10s} {'SciPy+FD':>9s} {'per-pt API':>10s}"
+        f" {'vmap/SciPy':>10s} {'grad/fwd':>8s} {'compile':>8s} {'peak RSS':>9s}"
+    )
+    for name, r in results["templates"].items():
+        th = r["throughput"]
+        best = max(th["batches"].items(), key=lambda kv: kv[1]["points_per_s"])
+        g = r.get("gradient", {})
+        log(
+            f"{name:16s} {th['single']['points_per_s']:7.0f}/s {best[1]['points_per_s']:6.0f}/s"
+            f"@{best[0]:<4s}{r['baseline']['scipy_points_per_s']:7.2f}/s"
+            f" {r['baseline']['api_points_per_s']:8.1f}/s {r['ratios']['batched_over_scipy']:9.0f}x"
+            f" {g.get('ratio', float('nan')):7.2f}x"
+            f" {th['single']['trace_s'] + th['single']['compile_s']:6.0f} s"
+            f" {r['throughput']['peak_rss_mib']:6.0f} MiB"
+        )
+    log("(op/s: operating points per second, each the equilibrium, the 18 x 18 compliance matrix")
+    log(" and every characteristic value; compile: tracing + XLA compile of one sweep, not in op/s)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
