@@ -90,23 +90,22 @@ def compile_fn(fn, *args):
     mem = None
     try:
         ma = compiled.memory_analysis()
-        mem = (
-            ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes
-        ) / 2**20
+        mem = (ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes) / 2**20
     except Exception:  # noqa: BLE001 - not every backend reports it
         pass
     return compiled, t1 - t0, t2 - t1, mem
 
 
-def run_time(compiled, *args, min_time=1.0, max_reps=5) -> float:
-    """Median wall time of a compiled call (at least one call, more while under min_time)."""
+def run_time(compiled, *args, min_time=1.0, max_reps=5):
+    """Median wall time of a compiled call (at least one call, more while under min_time),
+    and the last output."""
     times = []
     while True:
         t = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
+        out = jax.block_until_ready(compiled(*args))
         times.append(time.perf_counter() - t)
         if len(times) >= max_reps or sum(times) >= min_time:
-            return statistics.median(times)
+            return statistics.median(times), out
 
 
 def travel_case(n: int, travel: float = 50.0):
@@ -134,7 +133,7 @@ def with_points(model, pts):
 # --------------------------------------------------------------------------- 1. throughput
 
 
-def bench_throughput(name, model, n_steps, batches, log) -> dict:
+def bench_throughput(name, model, n_steps, batches, log, single=True) -> dict:
     wt, drivers, loads, base = travel_case(n_steps)
     out = {"steps": n_steps, "rows_per_sweep": n_steps + RAMP_STEPS + 4, "batches": {}}
 
@@ -143,9 +142,12 @@ def bench_throughput(name, model, n_steps, batches, log) -> dict:
         return res.values, res.C, res.converged
 
     pts0 = dict(model.points)
+    if not single:
+        batches_only(out, one, model, n_steps, batches, log, name)
+        return out
     compiled, tr, co, mem = compile_fn(one, pts0)
-    t = run_time(compiled, pts0)
-    ok = bool(np.all(compiled(pts0)[2]))
+    t, res = run_time(compiled, pts0)
+    ok = bool(np.all(res[2]))
     out["single"] = {
         "trace_s": tr,
         "compile_s": co,
@@ -155,11 +157,16 @@ def bench_throughput(name, model, n_steps, batches, log) -> dict:
         "converged": ok,
     }
     log(f"  {name}: one sweep of {n_steps}: {n_steps / t:8.0f} op/s (compile {tr + co:.0f} s)")
+    batches_only(out, one, model, n_steps, batches, log, name)
+    return out
+
+
+def batches_only(out, one, model, n_steps, batches, log, name):
     for b in batches:
         pts = designs(model, b)
         compiled, tr, co, mem = compile_fn(jax.vmap(one), pts)
-        t = run_time(compiled, pts, min_time=0.5, max_reps=3)
-        conv = float(np.mean(compiled(pts)[2]))
+        t, res = run_time(compiled, pts, min_time=0.5, max_reps=3)
+        conv = float(np.mean(res[2]))
         out["batches"][str(b)] = {
             "trace_s": tr,
             "compile_s": co,
@@ -173,7 +180,6 @@ def bench_throughput(name, model, n_steps, batches, log) -> dict:
             f"(compile {tr + co:.0f} s, run {t:.2f} s)"
         )
     out["peak_rss_mib"] = peak_rss_mib()
-    return out
 
 
 # --------------------------------------------------------------------------- 2. gradient
@@ -201,9 +207,8 @@ def bench_gradient(name, model, n_steps, fd_vars, log) -> dict:
     with errors_as_nan():
         fwd, ftr, fco, fmem = compile_fn(J, delta)
         grad, gtr, gco, gmem = compile_fn(jax.value_and_grad(J), delta)
-    tf = run_time(fwd, delta)
-    tg = run_time(grad, delta)
-    g = grad(delta)[1]
+    tf, _ = run_time(fwd, delta)
+    tg, (_, g) = run_time(grad, delta)
     # Central differences of the same compiled forward sweep, on `fd_vars` coordinates.
     keys = sorted(delta)
     h = 1e-6  # m
@@ -267,7 +272,7 @@ def bench_baseline(name, model, n_points, n_steps, api_points, eager_points, log
     Per operating point: ``scipy.optimize.root(method="hybr")`` (MINPACK, its own
     finite-difference Jacobian) on the solver residual, from the previous point's solution;
     then the compliance matrix by central differences: 36 more ``root`` solves of the
-    released residual under +-10 N (N*m) at each of the 18 DOFs. The residual is jaxsusp's own,
+    released residual under +-1 N (N*m) at each of the 18 DOFs. The residual is jaxsusp's own,
     compiled, called with NumPy arrays (a NumPy rewrite would be slower, not faster).
     """
     wt, _, _, _ = travel_case(n_steps)
@@ -282,7 +287,8 @@ def bench_baseline(name, model, n_points, n_steps, api_points, eager_points, log
     st0 = _state(model, ref, y, E.Drivers(), lo)
     res_solve(jnp.asarray(y), ref.p, ref.R, E.Drivers(), lo).block_until_ready()
     res_rel(jnp.zeros(nq + E.n_joint_eqs(model)), st0).block_until_ready()
-    opts = {"xtol": 1e-13, "maxfev": 20000}
+    opts = {"xtol": 1e-12, "maxfev": 20000}
+    n_fail = 0
     # From design to the first point (not timed, as jaxsusp's ramp is timed but not counted).
     times, c_err, n_fev = [], [], 0
     pts = list(range(n_points))
@@ -290,26 +296,30 @@ def bench_baseline(name, model, n_points, n_steps, api_points, eager_points, log
         w = wt[max(k, 0)]
         d = E.Drivers((w, w), 0.0)
         t = time.perf_counter()
-        sol = scipy.optimize.root(
-            lambda yy: np.asarray(res_solve(yy, ref.p, ref.R, d, lo)), y, method="hybr", **opts
-        )
+
+        def fs(yy, ref=ref, d=d):
+            return np.asarray(res_solve(yy, ref.p, ref.R, d, lo))
+
+        sol = scipy.optimize.root(fs, y, method="hybr", options=opts)
         n_fev += sol.nfev
+        n_fail += not sol.success
         st = _state(model, ref, sol.x, d, lo)
         # C by central differences of the released equilibrium.
         y0 = np.concatenate([np.zeros(nq), np.asarray(st.lam) / E.K0])
         C = np.zeros((18, 18))
         for j in range(18):
-            h = 10.0  # N or N*m
+            h = 1.0  # N or N*m (the EPS boost curve makes the rack visibly non-linear at 10)
             x = []
             for s in (1.0, -1.0):
                 ext = np.zeros_like(y0)
                 ext[rows[j]] = s * h / E.F0
 
-                def f(yy, ext=ext):
+                def f(yy, ext=ext, st=st):
                     return np.asarray(res_rel(jnp.asarray(yy), st)) + ext
 
-                r = scipy.optimize.root(f, y0, method="hybr", **opts)
+                r = scipy.optimize.root(f, y0, method="hybr", options=opts)
                 n_fev += r.nfev
+                n_fail += not r.success
                 x.append(r.x[rows])
             C[:, j] = (x[0] - x[1]) / (2 * h)
         cv = jaxsusp.characteristics(model, st, jnp.asarray(C))
@@ -327,13 +337,19 @@ def bench_baseline(name, model, n_points, n_steps, api_points, eager_points, log
         "scipy_points_per_s": 1.0 / t_pt,
         "scipy_residual_calls_per_point": n_fev / (n_points + 1),
         "scipy_C_max_rel_error": max(c_err),
+        "scipy_solves_flagged_not_converged": n_fail,
+        "scipy_solves": 37 * (n_points + 1),
     }
     log(
         f"  {name}: SciPy root + finite-difference C: {1.0 / t_pt:8.2f} op/s "
         f"({t_pt:.2f} s per point; C within {max(c_err):.1e} of jaxsusp's)"
     )
+    if not api_points:
+        out["peak_rss_mib"] = peak_rss_mib()
+        return out
     # jaxsusp called point by point from Python: each call compiled once, no scan, no vmap.
     state = jaxsusp.solve(model, (wt[0], wt[0]))
+    state = jaxsusp.solve(model, (wt[0], wt[0]), init=state)  # compiles the continued solve
     jax.block_until_ready(jaxsusp.characteristics(model, state, compliance_matrix(model, state)))
     t = time.perf_counter()
     for w in wt[:api_points]:
@@ -366,12 +382,24 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n")[0])
     ap.add_argument("--small", action="store_true", help="CI mode: one template, 16 designs")
     ap.add_argument("--templates", nargs="+", choices=TEMPLATES, help="default: all (small: one)")
-    ap.add_argument("--batches", type=int, nargs="+", help="designs per vmap (default 1 16 256 1024)")
+    ap.add_argument(
+        "--batches", type=int, nargs="+", help="designs per vmap (default 1 16 256 1024)"
+    )
     ap.add_argument("--steps", type=int, default=41, help="steps per sweep (default 41)")
-    ap.add_argument("--json", type=Path, help="write the results here (default benchmarks/results/)")
+    ap.add_argument(
+        "--json", type=Path, help="write the results here (default benchmarks/results/)"
+    )
     ap.add_argument("--floor", type=float, help="exit 1 if batched / SciPy speed-up is below this")
     ap.add_argument("--no-gradient", action="store_true")
+    ap.add_argument("--markdown", type=Path, metavar="JSON", help="print a results file as tables")
     a = ap.parse_args(argv)
+    if a.markdown:
+        try:
+            print(markdown(json.loads(a.markdown.read_text())))
+        except (OSError, ValueError, KeyError) as e:
+            print(f"benchmarks: cannot read {a.markdown}: {e}", file=sys.stderr)
+            return 2
+        return 0
     small = a.small
     templates = a.templates or (("double_wishbone",) if small else TEMPLATES)
     batches = a.batches or ([16] if small else [1, 16, 256, 1024])
@@ -384,8 +412,10 @@ def main(argv=None) -> int:
         print(msg, flush=True)
 
     results = {"mode": "small" if small else "full", "machine": machine(), "templates": {}}
-    log(f"jaxsusp benchmarks ({results['mode']}) on {results['machine']['cpu']}, "
-        f"{results['machine']['cores']} cores, JAX {jax.__version__}")
+    log(
+        f"jaxsusp benchmarks ({results['mode']}) on {results['machine']['cpu']}, "
+        f"{results['machine']['cores']} cores, JAX {jax.__version__}"
+    )
     t_all = time.perf_counter()
     for name in templates:
         model = jaxsusp.load(ROOT / "configs" / f"{name}.toml")
@@ -395,7 +425,7 @@ def main(argv=None) -> int:
             "jacobian_colours": n_colours(model),
         }
         log(f"{name}: {r['unknowns']} unknowns, Jacobian in {r['jacobian_colours']} directions")
-        r["throughput"] = bench_throughput(name, model, steps, batches, log)
+        r["throughput"] = bench_throughput(name, model, steps, batches, log, single=not small)
         if not (small or a.no_gradient):
             r["gradient"] = bench_gradient(name, model, steps, 6, log)
         r["baseline"] = bench_baseline(
@@ -403,20 +433,19 @@ def main(argv=None) -> int:
             model,
             n_points=2 if small else 4,
             n_steps=steps,
-            api_points=steps,
-            eager_points=0 if small else 1,
+            api_points=0 if small else steps,
+            eager_points=1 if (not small and name == "multilink_front") else 0,
             log=log,
         )
         best = max(v["points_per_s"] for v in r["throughput"]["batches"].values())
         base = r["baseline"]
-        r["ratios"] = {
-            "batched_over_scipy": best / base["scipy_points_per_s"],
-            "single_sweep_over_scipy": r["throughput"]["single"]["points_per_s"]
-            / base["scipy_points_per_s"],
-            "batched_over_api_loop": best / base["api_points_per_s"],
-            "single_sweep_over_api_loop": r["throughput"]["single"]["points_per_s"]
-            / base["api_points_per_s"],
-        }
+        single = r["throughput"].get("single", {}).get("points_per_s")
+        r["ratios"] = {"batched_over_scipy": best / base["scipy_points_per_s"]}
+        if single:
+            r["ratios"]["single_sweep_over_scipy"] = single / base["scipy_points_per_s"]
+        if "api_points_per_s" in base:
+            r["ratios"]["batched_over_api_loop"] = best / base["api_points_per_s"]
+            r["ratios"]["single_sweep_over_api_loop"] = single / base["api_points_per_s"]
         if "eager_points_per_s" in base:
             r["ratios"]["batched_over_eager"] = best / base["eager_points_per_s"]
         results["templates"][name] = r
@@ -442,25 +471,87 @@ def main(argv=None) -> int:
 
 
 def print_table(results, log):
+    nan = float("nan")
     log("")
     log(
-        f"{'template':16s} {'1 sweep':>9s} {'best vmap':>10s} {'SciPy+FD':>9s} {'per-pt API':>10s}"
-        f" {'vmap/SciPy':>10s} {'grad/fwd':>8s} {'compile':>8s} {'peak RSS':>9s}"
+        f"{'template':16s} {'1 sweep':>8s} {'best vmap':>13s} {'SciPy+FD':>9s} {'API loop':>9s}"
+        f" {'vmap/SciPy':>10s} {'grad/fwd':>8s} {'compile':>7s} {'peak RSS':>9s}"
     )
     for name, r in results["templates"].items():
-        th = r["throughput"]
+        th, base = r["throughput"], r["baseline"]
         best = max(th["batches"].items(), key=lambda kv: kv[1]["points_per_s"])
-        g = r.get("gradient", {})
+        single = th.get("single", {})
+        compile_s = single.get("trace_s", nan) + single.get("compile_s", nan)
         log(
-            f"{name:16s} {th['single']['points_per_s']:7.0f}/s {best[1]['points_per_s']:6.0f}/s"
-            f"@{best[0]:<4s}{r['baseline']['scipy_points_per_s']:7.2f}/s"
-            f" {r['baseline']['api_points_per_s']:8.1f}/s {r['ratios']['batched_over_scipy']:9.0f}x"
-            f" {g.get('ratio', float('nan')):7.2f}x"
-            f" {th['single']['trace_s'] + th['single']['compile_s']:6.0f} s"
-            f" {r['throughput']['peak_rss_mib']:6.0f} MiB"
+            f"{name:16s} {single.get('points_per_s', nan):6.0f}/s"
+            f" {best[1]['points_per_s']:6.0f}/s@{best[0]:<5s}"
+            f" {base['scipy_points_per_s']:7.2f}/s {base.get('api_points_per_s', nan):7.1f}/s"
+            f" {r['ratios']['batched_over_scipy']:9.0f}x"
+            f" {r.get('gradient', {}).get('ratio', nan):7.2f}x {compile_s:5.0f} s"
+            f" {th['peak_rss_mib']:6.0f} MiB"
         )
-    log("(op/s: operating points per second, each the equilibrium, the 18 x 18 compliance matrix")
-    log(" and every characteristic value; compile: tracing + XLA compile of one sweep, not in op/s)")
+    log("(op/s: operating points per second, each the equilibrium, the 18 x 18 compliance")
+    log(" matrix and every characteristic value; compile: tracing + XLA compile of one sweep,")
+    log(" not in op/s)")
+
+
+def markdown(results) -> str:
+    """The README's tables from a results file."""
+    m = results["machine"]
+    lines = [
+        f"Measured {m['date'][:10]} on {m['cpu']}, {m['cores']} cores, {m['device']}, "
+        f"JAX {m['jax']}, Python {m['python']} ({results['mode']} run, "
+        f"{results['total_s'] / 60:.0f} min).",
+        "",
+        "| template | unknowns | Jacobian directions | 1 sweep | vmap 1 | vmap 16 | vmap 256 "
+        "| vmap 1024 | compile (1 sweep / vmap) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results["templates"].items():
+        th = r["throughput"]
+        b = th["batches"]
+        cells = [
+            f"{b[k]['points_per_s']:.0f}" if k in b else "–" for k in ("1", "16", "256", "1024")
+        ]
+        s1 = th["single"]
+        comp_b = max(v["trace_s"] + v["compile_s"] for v in b.values())
+        lines.append(
+            f"| {name} | {r['unknowns']} | {r['jacobian_colours']} | {s1['points_per_s']:.0f} | "
+            + " | ".join(cells)
+            + f" | {s1['trace_s'] + s1['compile_s']:.0f} s / {comp_b:.0f} s |"
+        )
+    lines += [
+        "",
+        "| template | SciPy + FD C | jaxsusp per point (API loop) | op by op (no jit) "
+        "| batched / SciPy | 1 sweep / SciPy | batched / API loop |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results["templates"].items():
+        base, ra = r["baseline"], r["ratios"]
+        eager = f"{base['eager_points_per_s']:.3f}" if "eager_points_per_s" in base else "–"
+        lines.append(
+            f"| {name} | {base['scipy_points_per_s']:.2f} op/s "
+            f"| {base['api_points_per_s']:.0f} op/s | {eager} op/s "
+            f"| {ra['batched_over_scipy']:.0f}× | {ra['single_sweep_over_scipy']:.0f}× "
+            f"| {ra['batched_over_api_loop']:.1f}× |"
+        )
+    lines += [
+        "",
+        "| template | variables | forward | gradient | gradient / forward "
+        "| FD gradient | FD / AD | gradient compile | peak XLA buffers (grad) | peak RSS |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results["templates"].items():
+        g = r.get("gradient")
+        if not g:
+            continue
+        lines.append(
+            f"| {name} | {g['variables']} | {g['forward_s']:.2f} s | {g['gradient_s']:.2f} s | "
+            f"{g['ratio']:.2f}× | {g['fd_gradient_s']:.0f} s | {g['fd_over_ad']:.0f}× | "
+            f"{g['gradient_trace_s'] + g['gradient_compile_s']:.0f} s | "
+            f"{g['gradient_xla_mib']:.0f} MiB | {g['peak_rss_mib']:.0f} MiB |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -23,8 +23,15 @@ import numpy as np
 from ._model import BATCHED_JOINTS, CHASSIS, Orientation, Spherical, TorsionBar, grouped
 
 
-def _bodies(item) -> tuple:
-    ids = (item.left, item.right) if isinstance(item, TorsionBar) else (item.i, item.j)
+def _bodies(item, nb: int) -> tuple:
+    """The bodies (not the chassis) an element or joint joins; all of them for a kind that
+    does not say (a custom element), so that its pattern is dense rather than wrong."""
+    if isinstance(item, TorsionBar):
+        ids = (item.left, item.right)
+    elif isinstance(getattr(item, "i", None), int) and isinstance(getattr(item, "j", None), int):
+        ids = (item.i, item.j)
+    else:
+        return tuple(range(nb))
     return tuple(sorted({b for b in ids if b != CHASSIS}))
 
 
@@ -56,8 +63,8 @@ def residual_pattern(model, *, drivers: bool = True) -> np.ndarray:
     - sum lam_k d2 g_k / dq2 + ...``: every element couples all coordinates of the bodies it
     joins, whatever its force law does (a bump stop out of contact keeps its entries), and so
     does every joint but the ball joint, whose equation is separable; a joint's equations and
-    multipliers follow :func:`_joint_rows`. Only the
-    topology is read, so this works on a traced model too.
+    multipliers follow :func:`_joint_rows`. Only the topology is read, so this works on a
+    traced model too.
     """
     nb = model.n_bodies
     nq = 6 * nb
@@ -76,10 +83,10 @@ def residual_pattern(model, *, drivers: bool = True) -> np.ndarray:
                 P[q(a), q(b)] = True
 
     for e in model.elements:
-        couple(_bodies(e))
+        couple(_bodies(e, nb))
     row = nq
     for j in joints:
-        bs = _bodies(j)
+        bs = _bodies(j, nb)
         if isinstance(j, Spherical):
             # ``lam . g`` with ``g = x_i(q_i) - x_j(q_j)`` is separable: no coupling between
             # the bodies, only each body's own rotations (the lever turns).
