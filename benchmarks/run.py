@@ -470,8 +470,11 @@ def main(argv=None) -> int:
     return 0
 
 
+def _f(x, fmt, unit=""):
+    return "–" if x is None else format(x, fmt) + unit
+
+
 def print_table(results, log):
-    nan = float("nan")
     log("")
     log(
         f"{'template':16s} {'1 sweep':>8s} {'best vmap':>13s} {'SciPy+FD':>9s} {'API loop':>9s}"
@@ -480,15 +483,16 @@ def print_table(results, log):
     for name, r in results["templates"].items():
         th, base = r["throughput"], r["baseline"]
         best = max(th["batches"].items(), key=lambda kv: kv[1]["points_per_s"])
-        single = th.get("single", {})
-        compile_s = single.get("trace_s", nan) + single.get("compile_s", nan)
+        single = th.get("single")
+        compile_s = single["trace_s"] + single["compile_s"] if single else None
         log(
-            f"{name:16s} {single.get('points_per_s', nan):6.0f}/s"
+            f"{name:16s} {_f(single and single['points_per_s'], '6.0f', '/s'):>8s}"
             f" {best[1]['points_per_s']:6.0f}/s@{best[0]:<5s}"
-            f" {base['scipy_points_per_s']:7.2f}/s {base.get('api_points_per_s', nan):7.1f}/s"
+            f" {base['scipy_points_per_s']:7.2f}/s"
+            f" {_f(base.get('api_points_per_s'), '7.1f', '/s'):>9s}"
             f" {r['ratios']['batched_over_scipy']:9.0f}x"
-            f" {r.get('gradient', {}).get('ratio', nan):7.2f}x {compile_s:5.0f} s"
-            f" {th['peak_rss_mib']:6.0f} MiB"
+            f" {_f(r.get('gradient', {}).get('ratio'), '7.2f', 'x'):>8s}"
+            f" {_f(compile_s, '5.0f', ' s'):>7s} {th['peak_rss_mib']:6.0f} MiB"
         )
     log("(op/s: operating points per second, each the equilibrium, the 18 x 18 compliance")
     log(" matrix and every characteristic value; compile: tracing + XLA compile of one sweep,")
@@ -504,8 +508,8 @@ def markdown(results) -> str:
         f"{results['total_s'] / 60:.0f} min).",
         "",
         "| template | unknowns | Jacobian directions | 1 sweep | vmap 1 | vmap 16 | vmap 256 "
-        "| vmap 1024 | compile (1 sweep / vmap) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| vmap 1024 | compile (1 sweep / vmap) | XLA buffers (largest vmap) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results["templates"].items():
         th = r["throughput"]
@@ -515,10 +519,12 @@ def markdown(results) -> str:
         ]
         s1 = th["single"]
         comp_b = max(v["trace_s"] + v["compile_s"] for v in b.values())
+        big = b[max(b, key=int)]
         lines.append(
             f"| {name} | {r['unknowns']} | {r['jacobian_colours']} | {s1['points_per_s']:.0f} | "
             + " | ".join(cells)
-            + f" | {s1['trace_s'] + s1['compile_s']:.0f} s / {comp_b:.0f} s |"
+            + f" | {s1['trace_s'] + s1['compile_s']:.0f} s / {comp_b:.0f} s"
+            + f" | {big['xla_mib'] or float('nan'):.0f} MiB |"
         )
     lines += [
         "",
@@ -528,10 +534,10 @@ def markdown(results) -> str:
     ]
     for name, r in results["templates"].items():
         base, ra = r["baseline"], r["ratios"]
-        eager = f"{base['eager_points_per_s']:.3f}" if "eager_points_per_s" in base else "–"
+        eager = f"{base['eager_points_per_s']:.3f} op/s" if "eager_points_per_s" in base else "–"
         lines.append(
             f"| {name} | {base['scipy_points_per_s']:.2f} op/s "
-            f"| {base['api_points_per_s']:.0f} op/s | {eager} op/s "
+            f"| {base['api_points_per_s']:.0f} op/s | {eager} "
             f"| {ra['batched_over_scipy']:.0f}× | {ra['single_sweep_over_scipy']:.0f}× "
             f"| {ra['batched_over_api_loop']:.1f}× |"
         )
