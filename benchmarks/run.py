@@ -166,7 +166,7 @@ def batches_only(out, one, model, n_steps, batches, log, name):
         pts = designs(model, b)
         compiled, tr, co, mem = compile_fn(jax.vmap(one), pts)
         t, res = run_time(compiled, pts, min_time=0.5, max_reps=3)
-        conv = float(np.mean(res[2]))
+        conv = float(np.mean(np.asarray(res[2], dtype=float)))  # not float32's mean of bools
         out["batches"][str(b)] = {
             "trace_s": tr,
             "compile_s": co,
@@ -517,14 +517,16 @@ def markdown(results) -> str:
         cells = [
             f"{b[k]['points_per_s']:.0f}" if k in b else "–" for k in ("1", "16", "256", "1024")
         ]
-        s1 = th["single"]
+        s1 = th.get("single")
+        comp_1 = s1["trace_s"] + s1["compile_s"] if s1 else None
         comp_b = max(v["trace_s"] + v["compile_s"] for v in b.values())
         big = b[max(b, key=int)]
         lines.append(
-            f"| {name} | {r['unknowns']} | {r['jacobian_colours']} | {s1['points_per_s']:.0f} | "
+            f"| {name} | {r['unknowns']} | {r['jacobian_colours']} "
+            f"| {_f(s1 and s1['points_per_s'], '.0f')} | "
             + " | ".join(cells)
-            + f" | {s1['trace_s'] + s1['compile_s']:.0f} s / {comp_b:.0f} s"
-            + f" | {big['xla_mib'] or float('nan'):.0f} MiB |"
+            + f" | {_f(comp_1, '.0f', ' s')} / {comp_b:.0f} s"
+            + f" | {_f(big['xla_mib'], '.0f', ' MiB')} |"
         )
     lines += [
         "",
@@ -534,13 +536,16 @@ def markdown(results) -> str:
     ]
     for name, r in results["templates"].items():
         base, ra = r["baseline"], r["ratios"]
-        eager = f"{base['eager_points_per_s']:.3f} op/s" if "eager_points_per_s" in base else "–"
         lines.append(
             f"| {name} | {base['scipy_points_per_s']:.2f} op/s "
-            f"| {base['api_points_per_s']:.0f} op/s | {eager} "
-            f"| {ra['batched_over_scipy']:.0f}× | {ra['single_sweep_over_scipy']:.0f}× "
-            f"| {ra['batched_over_api_loop']:.1f}× |"
+            f"| {_f(base.get('api_points_per_s'), '.0f', ' op/s')} "
+            f"| {_f(base.get('eager_points_per_s'), '.3f', ' op/s')} "
+            f"| {ra['batched_over_scipy']:.0f}× "
+            f"| {_f(ra.get('single_sweep_over_scipy'), '.0f', '×')} "
+            f"| {_f(ra.get('batched_over_api_loop'), '.1f', '×')} |"
         )
+    if not any(r.get("gradient") for r in results["templates"].values()):
+        return "\n".join(lines)
     lines += [
         "",
         "| template | variables | forward | gradient | gradient / forward "
