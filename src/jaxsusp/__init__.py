@@ -31,6 +31,12 @@ from ._model import Poses as Poses  # noqa: E402
 from ._objective import Problem as Problem  # noqa: E402
 from ._objective import load_problem as load_problem  # noqa: E402
 from ._optimize import Optimizer as Optimizer  # noqa: E402
+from ._plots import kc_figure as kc_figure  # noqa: E402
+from ._plots import targets_figure as targets_figure  # noqa: E402
+from ._sensitivity import Sensitivity as Sensitivity  # noqa: E402
+from ._sensitivity import design_variables as design_variables  # noqa: E402
+from ._sensitivity import sensitivity as sensitivity  # noqa: E402
+from ._sensitivity import sensitivity_fd as sensitivity_fd  # noqa: E402
 from .templates import TEMPLATES as TEMPLATES  # noqa: E402
 from .templates import load as load  # noqa: E402
 from .templates import load_loadcases as load_loadcases  # noqa: E402

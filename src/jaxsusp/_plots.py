@@ -61,9 +61,14 @@ PANELS = {
 
 
 def _plt():
+    """pyplot; with the Agg backend (files only) unless pyplot was imported already, so that
+    the figures of :func:`kc_figure` and friends show inline in a notebook."""
+    import sys
+
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
@@ -71,6 +76,32 @@ def _plt():
 
 def plot_case(values: dict, x, xlabel: str, title: str, path, kind: str):
     """A grid of panels (see :data:`PANELS`) for one load case, saved to `path`."""
+    plt = _plt()
+    fig = case_figure(values, x, xlabel, title, kind)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def panel_kind(case) -> str:
+    """Which panel set (:data:`PANELS`) suits a load case."""
+    from ._loadcases import TRAVEL_TYPES
+
+    if case.type in TRAVEL_TYPES:
+        return "travel"
+    return "steering" if case.type == "steering" else "force"
+
+
+def kc_figure(case, res, title: str | None = None):
+    """The standard K&C plot of one load case (a matplotlib Figure, not saved): every value
+    against the swept input, left and right overlaid. `res`: the case's :class:`SweepResult`
+    (or its ``values``)."""
+    values = getattr(res, "values", res)
+    values = {g: {k: np.asarray(v) for k, v in d.items()} for g, d in values.items()}
+    return case_figure(values, case.values, case.input_label, title or case.name, panel_kind(case))
+
+
+def case_figure(values: dict, x, xlabel: str, title: str, kind: str):
+    """The Figure behind :func:`plot_case`."""
     plt = _plt()
     panels = PANELS[kind]
     ncol = 4
@@ -91,8 +122,7 @@ def plot_case(values: dict, x, xlabel: str, title: str, path, kind: str):
     axes.flat[0].legend(loc="best", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def plot_eq10_15(e: dict, xlabel: str, title: str, path):
@@ -119,13 +149,18 @@ def plot_eq10_15(e: dict, xlabel: str, title: str, path):
 
 
 def plot_targets(problem, before: dict, after: dict, title: str, path):
+    """:func:`targets_figure`, saved to `path`."""
+    plt = _plt()
+    fig = targets_figure(problem, before, after, title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def targets_figure(problem, before: dict, after: dict, title: str):
     """One panel per optimisation target: the value over its load case before (dashed) and
-    after (solid), the window shaded (or the target value drawn) over the target's range."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    after (solid), the window shaded (or the target value drawn) over the target's range.
+    `before`, `after`: the objective's ``aux`` at the two designs."""
+    plt = _plt()
     n = len(problem.targets)
     cols = min(3, n)
     rows = -(-n // cols)
@@ -164,5 +199,4 @@ def plot_targets(problem, before: dict, after: dict, title: str, path):
         axes[j // cols][j % cols].axis("off")
     fig.suptitle(title + "  (shaded: target window)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig

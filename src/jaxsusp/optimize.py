@@ -120,7 +120,8 @@ def _table_md(rows: list) -> str:
     return "\n".join(out)
 
 
-def _table_text(rows: list) -> str:
+def table_text(rows: list) -> str:
+    """Rows (dicts with the same keys) as a plain-text table, columns padded."""
     keys = list(rows[0])
     w = {k: max(len(k), *(len(str(r[k])) for r in rows)) for k in keys}
     lines = ["  ".join(f"{k:<{w[k]}}" for k in keys)]
@@ -233,8 +234,8 @@ def write_outputs(args, out: Path, problem, design, state, plots: bool) -> bool:
             f"{args.config}: before (dashed) and after (solid)",
             out / "targets.png",
         )
-    print("\n" + _table_text(rows))
-    print("\n" + _table_text(vrows))
+    print("\n" + table_text(rows))
+    print("\n" + table_text(vrows))
     print(f"\n{verdict} (status: {state['status']}).")
     return all_met
 

@@ -173,7 +173,7 @@ def run_case(model, case, out: Path | None, plots: bool):
     """Run one load case (and its eq. 10/15 check); write its files. Returns (values, eq)."""
     import jaxsusp
     from jaxsusp import _loadcases as lc
-    from jaxsusp._plots import plot_case, plot_eq10_15
+    from jaxsusp._plots import panel_kind, plot_case, plot_eq10_15
 
     bar = ProgressBar(case.name)
     try:
@@ -196,8 +196,7 @@ def run_case(model, case, out: Path | None, plots: bool):
     write_csv(out / f"{case.name}.csv", cols)
     _save_npy(out / f"{case.name}_compliance.npy", res.C)
     if plots:
-        kind = "travel" if case.type in lc.TRAVEL_TYPES else case.type
-        kind = kind if kind in ("travel", "steering") else "force"
+        kind = panel_kind(case)
         title = f"{model.meta('file')}: {case.name}"
         plot_case(values, case.values, case.input_label, title, out / f"{case.name}.png", kind)
         if eq is not None:

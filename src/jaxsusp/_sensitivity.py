@@ -1,0 +1,282 @@
+"""Sensitivities of characteristic values to every hardpoint coordinate and rate.
+
+:func:`design_variables` makes a :class:`~jaxsusp._design.Design` of every hardpoint coordinate
+of a config (left and right tied by symmetry, as the optimiser ties them) and every rate: the
+bushings' translational and torsional rates (a scale factor on the force curve where a curve
+replaces the rate), spring, stops, anti-roll bar and steering. :func:`sensitivity` runs a load
+case and differentiates chosen values at every step with respect to all of them at once: one
+forward-mode pass (``jax.jacfwd``) through the sweep, the implicit adjoint of every equilibrium
+and the ``jacfwd`` that forms C. :func:`sensitivity_fd` is the independent check: central
+differences of the same sweep.
+
+Units are the config's: a hardpoint column is per mm, a rate column per N/mm (or N*mm/deg), a
+curve column per unit scale factor. :meth:`Sensitivity.per_change` rescales to one change per
+kind (value change per 1 mm of hardpoint motion, per +10 % of a rate), the form for heatmaps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._characteristics import SIDE_KEYS
+from ._config import ConfigError, Section
+from ._design import AXES, Design, parse_variables
+from ._loadcases import LoadCase, _sweep, run
+
+DEFAULT_VALUES = (
+    "r_k_mm",
+    "n_k_mm",
+    "p_k_mm",
+    "r_e_mm",
+    "n_e_mm",
+    "p_e_mm",
+    "bump_steer_deg_per_mm",
+    "lateral_force_steer_deg_per_kN",
+    "braking_force_steer_deg_per_kN",
+)
+
+RACK_AXLE_KEYS = (
+    "rack_travel_mm",
+    "rack_force_N",
+    "steering_wheel_angle_deg",
+    "torsion_bar_torque_Nm",
+    "roll_center_height_mm",
+    "roll_center_y_mm",
+    "roll_rate_Nmm_per_deg",
+    "track_mm",
+    "steer_angle_left_deg",
+    "steer_angle_right_deg",
+    "ackermann_error_deg",
+)
+
+_SCALARS = (
+    ("spring", "rate"),
+    ("bump_stop", "rate"),
+    ("rebound_stop", "rate"),
+    ("arb", "rate"),
+    ("steering", "torsion_bar_rate"),
+    ("steering", "hardy_disc_rate"),
+    ("wheel", "tyre_vertical_rate"),
+)
+_CURVES = (("spring", "curve"), ("bump_stop", "curve"), ("rebound_stop", "curve"))
+
+
+def _entries(cfg: Section, hardpoints: bool, rates: bool) -> list:
+    """``[[optimize.variable]]``-style tables for every coordinate and rate of `cfg`."""
+    out = []
+    if hardpoints:
+        for name in cfg.data.get("hardpoints", {}):
+            out.append({"hardpoint": name, "axis": list(AXES), "range": [-1.0, 1.0]})
+    if not rates:
+        return out
+    rigid_all = cfg.data.get("mode") == "kinematic"
+    for name, b in cfg.data.get("bushings", {}).items():
+        if rigid_all or not isinstance(b, dict) or b.get("rigid", False):
+            continue
+        for field, prefix in (("stiffness", "curve_"), ("torsional", "curve_r")):
+            for a in AXES:
+                if f"{prefix}{a}" in b:
+                    out.append({"curve": f"bushings.{name}.{prefix}{a}", "range": [0.5, 2.0]})
+                elif field in b:
+                    out.append({"rate": f"bushings.{name}.{field}.{a}", "range": [0.5, 2.0]})
+    for table, key in _SCALARS:
+        t = cfg.data.get(table, {})
+        if isinstance(t, dict) and key in t and not (table != "steering" and "curve" in t):
+            if float(t[key]) > 0.0:
+                out.append({"rate": f"{table}.{key}", "range": [0.5, 2.0]})
+    for table, key in _CURVES:
+        t = cfg.data.get(table, {})
+        if isinstance(t, dict) and key in t:
+            out.append({"curve": f"{table}.{key}", "range": [0.5, 2.0]})
+    return out
+
+
+def design_variables(config, *, hardpoints: bool = True, rates: bool = True) -> Design:
+    """Every hardpoint coordinate and every rate of a config, as one :class:`Design`.
+
+    `config`: a path to a TOML config. Hardpoints are tied left/right by symmetry (a variable
+    moves both corners, the right one mirrored in y), rates act on both sides. The bounds
+    (±1 mm, ×0.5–2) only matter to the optimiser, not to a sensitivity.
+    """
+    from ._config import read_toml
+    from .templates import load_config
+
+    cfg = read_toml(Path(config))
+    model = load_config(cfg)
+    data = {"variable": _entries(cfg, hardpoints, rates)}
+    if not data["variable"]:
+        raise ConfigError(f"{cfg.file}: no hardpoints or rates to differentiate with respect to")
+    variables = parse_variables(Section(data, "[sensitivity]", cfg.file), cfg, model)
+    return Design(cfg, model, variables)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensitivity:
+    """Values along a load case and their derivatives with respect to the design variables.
+
+    - `x`: the swept input per step (the load case's unit);
+    - `values`: ``{key: (steps,)}``;
+    - `jacobian`: ``{key: (steps, n_variables)}``, d value / d variable in config units;
+    - `names`, `kinds`, `units`, `x0`: the variables (``kind``: hardpoint, rate or curve).
+    """
+
+    case: LoadCase
+    side: str
+    x: np.ndarray
+    values: dict
+    jacobian: dict
+    names: tuple
+    kinds: tuple
+    units: tuple
+    x0: np.ndarray
+    converged: np.ndarray
+
+    def per_change(self) -> dict:
+        """``{key: (steps, n)}``: value change per 1 mm of a hardpoint coordinate and per
+        +10 % of a rate or curve scale (first order)."""
+        d = np.where(np.asarray(self.kinds) == "hardpoint", 1.0, 0.1 * self.x0)
+        return {k: J * d for k, J in self.jacobian.items()}
+
+    def ranked(self, key: str, n: int = 10, kind: str | None = None) -> list:
+        """The `n` variables with the largest :meth:`per_change` of `key` (max over steps):
+        ``[(name, unit of change, max |change|, change at each step)]``."""
+        P = self.per_change()[key]
+        cols = np.arange(P.shape[1])
+        if kind is not None:
+            cols = cols[np.asarray(self.kinds)[cols] == kind]
+        score = np.nanmax(np.abs(P[:, cols]), axis=0)
+        order = cols[np.argsort(-score)][:n]
+        unit = {True: "per mm", False: "per +10 %"}
+        return [
+            (
+                self.names[j],
+                unit[self.kinds[j] == "hardpoint"],
+                float(np.nanmax(np.abs(P[:, j]))),
+                P[:, j],
+            )
+            for j in order
+        ]
+
+
+def _lookup(values: dict, side: str, key: str):
+    for group in (side, "rack", "axle"):
+        if key in values[group]:
+            return values[group][key]
+    raise KeyError(key)  # _check_keys has ruled this out
+
+
+def _outputs(design: Design, keys: tuple, side: str, x, arrays):
+    drivers, loads, base = arrays
+    res = _sweep(design.apply(x), drivers, loads, base, 64)
+    out = jnp.stack([_lookup(res.values, side, k) for k in keys])
+    return out, (out, res.converged)
+
+
+# Design is hashed by identity: one compilation per design, value set, side and step count
+# (the load case itself is data, so a travel and a braking sweep share it).
+@functools.partial(jax.jit, static_argnums=(0, 1, 2))
+def _jacobian(design, keys, side, x, arrays):
+    return jax.jacfwd(lambda x: _outputs(design, keys, side, x, arrays), has_aux=True)(x)
+
+
+def _run(design: Design, case: LoadCase, keys: tuple, side: str, x):
+    # The plain sweep of the perturbed model: the same compiled function as jaxsusp.run.
+    res = run(design.apply(jnp.asarray(x)), case, throw=False)
+    out = np.stack([np.asarray(_lookup(res.values, side, k)) for k in keys])
+    return out, np.asarray(res.converged)
+
+
+def _check_keys(design: Design, keys: tuple, side: str):
+    if side not in ("left", "right"):
+        raise ValueError(f"side: expected 'left' or 'right', got {side!r}")
+    if not keys:
+        raise ValueError("values: give at least one value name")
+    for k in keys:
+        if k not in SIDE_KEYS and k not in RACK_AXLE_KEYS:
+            raise ValueError(
+                f"unknown value {k!r}; expected a per-wheel value ({', '.join(SIDE_KEYS)}) "
+                f"or one of {', '.join(RACK_AXLE_KEYS)}"
+            )
+
+
+def sensitivity(
+    design: Design,
+    case: LoadCase,
+    values=DEFAULT_VALUES,
+    *,
+    side: str = "left",
+    x=None,
+) -> Sensitivity:
+    """d value / d variable at every step of `case`, for every variable of `design`.
+
+    One ``jax.jacfwd`` pass through the compiled sweep (forward mode: one tangent per variable;
+    reverse mode would need one per value and step). `x`: the variables' values (config
+    units), default the design's. Steps that did not converge are NaN.
+    """
+    keys = tuple(values)
+    _check_keys(design, keys, side)
+    x = jnp.asarray(design.x0 if x is None else x, float)
+    J, (v, conv) = _jacobian(design, keys, side, x, case.arrays())
+    conv = np.asarray(conv)
+    J = np.where(conv[None, :, None], np.asarray(J), np.nan)
+    v = np.where(conv[None, :], np.asarray(v), np.nan)
+    vs = design.variables
+    return Sensitivity(
+        case=case,
+        side=side,
+        x=np.asarray(case.values),
+        values={k: v[i] for i, k in enumerate(keys)},
+        jacobian={k: J[i] for i, k in enumerate(keys)},
+        names=tuple(u.name for u in vs),
+        kinds=tuple(u.kind for u in vs),
+        units=tuple(u.unit for u in vs),
+        x0=np.asarray(x),
+        converged=conv,
+    )
+
+
+def sensitivity_fd(
+    design: Design,
+    case: LoadCase,
+    columns,
+    values=DEFAULT_VALUES,
+    *,
+    side: str = "left",
+    x=None,
+    h_mm: float = 1e-3,
+    h_rel: float = 1e-4,
+) -> dict:
+    """Central differences of the same sweep: ``{key: (steps, len(columns))}``.
+
+    `columns`: variable indices (or names). Hardpoints are stepped by ±`h_mm`, rates and
+    curve scales by ±`h_rel` of their value.
+    """
+    keys = tuple(values)
+    _check_keys(design, keys, side)
+    names = [v.name for v in design.variables]
+    for c in columns:
+        if isinstance(c, str) and c not in names:
+            raise ValueError(f"unknown variable {c!r}; the design has {', '.join(names)}")
+    cols = [names.index(c) if isinstance(c, str) else int(c) for c in columns]
+    x = np.asarray(design.x0 if x is None else x, float)
+    out = {k: np.zeros((case.n, len(cols))) for k in keys}
+    for n, j in enumerate(cols):
+        h = h_mm if design.variables[j].kind == "hardpoint" else h_rel * abs(x[j])
+        e = np.zeros_like(x)
+        e[j] = h
+        fp, cp = _run(design, case, keys, side, x + e)
+        fm, cm = _run(design, case, keys, side, x - e)
+        ok = np.asarray(cp) & np.asarray(cm)
+        d = (np.asarray(fp) - np.asarray(fm)) / (2 * h)
+        for i, k in enumerate(keys):
+            out[k][:, n] = np.where(ok, d[i], np.nan)
+    return out
+
+
+__all__ = ["DEFAULT_VALUES", "Sensitivity", "design_variables", "sensitivity", "sensitivity_fd"]
