@@ -105,8 +105,9 @@ fig.savefig(OUT / "lever_arms.png", dpi=110)
 # The steering-torque neutral point (r_k, n_k), where a horizontal force at ground height puts
 # no force on the rack, and the toe neutral point (r_e, n_e), where it causes no toe change,
 # seen from above relative to the left contact patch (+ inboard to the right, + ahead up). The
-# rectangle is a 205 × 660 mm footprint outline for scale; lines trace each point over the
-# sweep, the large marker is the sweep's first point (design height / no braking force).
+# rectangle is the tyre's outline in top view (205 mm wide, 660 mm diameter) for scale; lines
+# trace each point over the sweep, the large markers are at design height (travel) and at zero
+# braking force.
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(11, 5.4))

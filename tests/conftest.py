@@ -27,3 +27,13 @@ else:
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
+
+
+# Longest-running files first: pytest-xdist hands out files in collection order, and the
+# notebook run (several minutes in one process) must not be the last file to start.
+SLOW_FIRST = ("test_notebooks.py", "test_optimize.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._characteristics import SIDE_KEYS
+from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
 from ._design import AXES, Design, parse_variables
 from ._loadcases import LoadCase, _sweep, run
@@ -41,19 +41,7 @@ DEFAULT_VALUES = (
     "braking_force_steer_deg_per_kN",
 )
 
-RACK_AXLE_KEYS = (
-    "rack_travel_mm",
-    "rack_force_N",
-    "steering_wheel_angle_deg",
-    "torsion_bar_torque_Nm",
-    "roll_center_height_mm",
-    "roll_center_y_mm",
-    "roll_rate_Nmm_per_deg",
-    "track_mm",
-    "steer_angle_left_deg",
-    "steer_angle_right_deg",
-    "ackermann_error_deg",
-)
+RACK_AXLE_KEYS = RACK_KEYS + AXLE_KEYS
 
 _SCALARS = (
     ("spring", "rate"),
