@@ -9,16 +9,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .._chrono import chrono_config, warn_note
 from .._config import ConfigError, Section, read_toml
 from .._loadcases import loadcases_from_config
 from .._model import Model
-from . import double_wishbone, macpherson, multilink_5
+from . import double_wishbone, macpherson, multilink_5, multilink_trailing
 from ._builder import TemplateSpec, build_axle, distinct_check
 
 TEMPLATES: dict[str, TemplateSpec] = {
     "double_wishbone": double_wishbone.SPEC,
     "macpherson": macpherson.SPEC,
     "multilink_5": multilink_5.SPEC,
+    "multilink_trailing": multilink_trailing.SPEC,
 }
 
 TOP_LEVEL = (
@@ -96,19 +98,36 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
     return build_axle(cfg, spec, {**pts, **rp}, mode, file)
 
 
-def load(path, *, mode: str | None = None) -> Model:
-    """Load an axle model from a TOML config.
+def load(
+    path, *, mode: str | None = None, steering=None, loaded_radius: float | None = None
+) -> Model:
+    """Load an axle model from a TOML config or a Project Chrono::Vehicle suspension file.
 
     **Arguments:**
 
-    - `path`: the config file (SPEC section 8 format; see ``configs/`` for examples).
+    - `path`: the config file (SPEC section 8 format; see ``configs/`` for examples), or a
+      Chrono::Vehicle suspension JSON file (``.json``; converted as ``python -m
+      jaxsusp.convert chrono`` does, with one :class:`ChronoWarning` naming what is dropped
+      and what is assumed).
     - `mode`: override the config's ``mode`` (``"elastokinematic"`` or ``"kinematic"``).
+    - `steering`: Chrono JSON only: a Chrono ``RackPinion`` steering file.
+    - `loaded_radius`: Chrono JSON only: the loaded radius (mm) in place of the default.
 
     **Returns:** a :class:`jaxsusp.Model`.
 
     **Raises:** :class:`jaxsusp.ConfigError` naming the file and key for any invalid entry.
     """
-    cfg = read_toml(Path(path))
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        data, note = chrono_config(path, steering=steering, loaded_radius=loaded_radius)
+        warn_note(note)
+        return load_config(Section(data, "", str(path)), mode=mode)
+    if steering is not None or loaded_radius is not None:
+        raise ConfigError(
+            f"{path}: steering= and loaded_radius= apply to Chrono JSON files only; "
+            "a TOML config gives [steering] and [wheel] loaded_radius"
+        )
+    cfg = read_toml(path)
     return load_config(cfg, mode=mode)
 
 

@@ -108,7 +108,9 @@ class AxleBuilder:
 
         ``kinematic``: ``"spherical"``; ``"inline"`` (the point may slide along
         ``kin_axis`` only: second pivot of an arm); ``"universal"`` (spherical with the spin
-        about ``kin_axis`` locked: inner end of a link).
+        about ``kin_axis`` locked: inner end of a link; a bushing table's ``axis`` replaces
+        ``kin_axis``); ``"revolute"`` (spherical with rotation only about ``kin_axis``: an
+        arm on a single pivot bushing).
         """
         sec = self.cfg.table("bushings", required=self.mode != "kinematic")
         b = sec.table(name, required=self.mode != "kinematic") if sec is not None else None
@@ -138,14 +140,16 @@ class AxleBuilder:
                 )
                 return
             self.spherical(name, body, CHASSIS, point)
-            if kinematic == "universal":
+            if kinematic in ("universal", "revolute"):
+                if kinematic == "universal" and b is not None and b.has("axis"):
+                    kin_axis = axis
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
                     Orientation(
-                        name=self.k(name) + ":spin",
+                        name=self.k(name) + (":spin" if kinematic == "universal" else ":axis"),
                         i=body,
                         j=CHASSIS,
-                        kind="universal",
+                        kind=kinematic,
                         axis=kin_axis,
                         hint=h,
                     )
