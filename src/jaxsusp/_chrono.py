@@ -225,9 +225,7 @@ class _Reader:
         for p in out:
             parent, _, leaf = p.rpartition(".")
             groups.setdefault(parent, []).append(leaf)
-        return [
-            (f"{g} ({', '.join(v)})" if g else ", ".join(v)) for g, v in groups.items()
-        ]
+        return [(f"{g} ({', '.join(v)})" if g else ", ".join(v)) for g, v in groups.items()]
 
 
 def _kind(r: _Reader) -> tuple:
@@ -236,9 +234,7 @@ def _kind(r: _Reader) -> tuple:
     return typ, template
 
 
-def chrono_config(
-    path, *, steering=None, loaded_radius: float | None = None
-) -> tuple[dict, str]:
+def chrono_config(path, *, steering=None, loaded_radius: float | None = None) -> tuple[dict, str]:
     """The jaxsusp config data of a Chrono suspension file.
 
     **Arguments:**
@@ -259,12 +255,13 @@ def chrono_config(
     if typ != "Suspension":
         hint = " (pass it as steering=)" if typ == "Steering" else ""
         raise ConfigError(
-            f"{file}: not a suspension file (\"Type\": {typ!r}, \"Template\": {template!r}); "
+            f'{file}: not a suspension file ("Type": {typ!r}, "Template": {template!r}); '
             f"jaxsusp reads Chrono suspension subsystem files{hint}"
         )
     if template in REFUSED:
-        raise ConfigError(f"{file}: Chrono template {template!r} is not supported: "
-                          f"{REFUSED[template]}")
+        raise ConfigError(
+            f"{file}: Chrono template {template!r} is not supported: {REFUSED[template]}"
+        )
     if template not in TEMPLATES:
         raise ConfigError(
             f"{file}: Chrono template {template!r} is not supported (jaxsusp reads "
@@ -487,7 +484,7 @@ def _steering(path) -> tuple:
     typ, template = _kind(r)
     if typ != "Steering":
         raise ConfigError(
-            f"{file}: not a steering file (\"Type\": {typ!r}); steering= takes a Chrono "
+            f'{file}: not a steering file ("Type": {typ!r}); steering= takes a Chrono '
             "steering subsystem file"
         )
     if template == "PitmanArm":
@@ -497,8 +494,10 @@ def _steering(path) -> tuple:
             "convert without steering= to hold the tie rods on a default rack"
         )
     if template != "RackPinion":
-        raise ConfigError(f"{file}: Chrono steering template {template!r} is not supported "
-                          "(jaxsusp reads RackPinion)")
+        raise ConfigError(
+            f"{file}: Chrono steering template {template!r} is not supported "
+            "(jaxsusp reads RackPinion)"
+        )
     r.use("Name")
     radius = r.number("Pinion", "Radius", min=0.0)
     if radius <= 0:

@@ -1,0 +1,279 @@
+"""Project Chrono::Vehicle JSON files: every shipped file loads and sweeps, or is refused.
+
+- Every suspension file jaxsusp can read completes a +-50 mm parallel-travel sweep; steering,
+  vehicle and test-rig files and the templates jaxsusp lacks are refused with a ConfigError
+  naming the file and what is unsupported.
+- Double wishbones: with the spring unloaded at design (a preload couples steer and travel
+  through the load stiffness; see test_kinematic_axis.py) and the stops removed, KPI, caster,
+  kingpin and caster offsets and r_k/n_k at design equal the ball-joint line of the JSON
+  points, computed here in Chrono's ISO frame with jaxsusp's sign conventions.
+- Bushing variants: with every bushing rate scaled by 10, 100, 1000 the compliance matrix
+  approaches that of the same axle on ideal joints, the error falling as 1 / rate.
+- ``load(json)`` and ``load(convert(json))`` build the same model; the CLI never overwrites.
+
+Sweeps of the same model structure share one compilation, so the files are grouped by
+structure in one module-scoped fixture.
+"""
+
+import dataclasses
+import math
+import subprocess
+import sys
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxsusp
+from conftest import ROOT
+from jaxsusp import convert
+from jaxsusp._chrono import ChronoWarning, read_json, strip_json
+from jaxsusp._model import Bushing, CoilSpring, Stop
+
+DATA = ROOT / "data" / "chrono"
+CASE = jaxsusp.loadcase("t", "parallel_travel", -50.0, 50.0, 5)
+DESIGN = 2  # the step at zero travel
+
+SWEPT = [
+    "generic_suspension_DoubleWishbone.json",
+    "sedan_suspension_Sedan_DoubleWishbone.json",
+    "generic_suspension_DoubleWishboneCurve.json",
+    "hmmwv_suspension_HMMWV_DoubleWishboneFront.json",
+    "hmmwv_suspension_HMMWV_DoubleWishboneRear.json",
+    "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json",
+    "hmmwv_suspension_HMMWV_DoubleWishboneRear_bushings.json",
+    "generic_suspension_MacPhersonStrut.json",
+    "generic_suspension_MultiLink.json",
+    "sedan_suspension_Sedan_MultiLink.json",
+]
+REFUSED = {
+    "generic_suspension_SemiTrailingArm.json": ["SemiTrailingArm", "not supported", "tie rod"],
+    "generic_steering_RackPinion.json": ["not a suspension file", "Steering", "steering="],
+    "hmmwv_steering_HMMWV_RackPinion.json": ["not a suspension file", "steering="],
+    "hmmwv_steering_HMMWV_PitmanArm.json": ["not a suspension file", "steering="],
+    "sedan_steering_Sedan_RackPinion.json": ["not a suspension file", "steering="],
+    "hmmwv_vehicle_HMMWV_Vehicle.json": ["not a suspension file", "Vehicle"],
+    "generic_suspensionTest_STR_example.json": ["not a suspension file", "SuspensionTestRig"],
+    "hmmwv_suspensionTest_HMMWV_ST_front.json": ["not a suspension file", "SuspensionTestRig"],
+}
+DOUBLE_WISHBONES = [f for f in SWEPT if "DoubleWishbone" in f and "bushings" not in f]
+SCALES = (1e1, 1e2, 1e3)
+DESIGN_ONLY = jaxsusp.loadcase("design", "parallel_travel", 0.0, 0.0, 5)
+
+
+def load(name, **kw):
+    with pytest.warns(ChronoWarning) as rec:
+        model = jaxsusp.load(DATA / name, **kw)
+    assert len(rec) == 1  # everything dropped or assumed is named in one warning
+    # The file name is static model data: without it, models of one structure share the
+    # compiled sweep.
+    return dataclasses.replace(model, info=tuple(kv for kv in model.info if kv[0] != "file"))
+
+
+def unloaded(model):
+    """Springs linear and relaxed at design, stops removed: no preload anywhere."""
+    elements = []
+    for e in model.elements:
+        if isinstance(e, Stop):
+            continue
+        if isinstance(e, CoilSpring):
+            e = dataclasses.replace(e, curve=None, rate=jnp.asarray(1e5), preload=jnp.asarray(0.0))
+        elements.append(e)
+    return eqx.tree_at(lambda m: m.elements, model, tuple(elements))
+
+
+def scaled(model, s):
+    """Every bushing rate times `s`."""
+    elements = tuple(
+        dataclasses.replace(e, k=e.k * s, kt=e.kt * s) if isinstance(e, Bushing) else e
+        for e in model.elements
+    )
+    return eqx.tree_at(lambda m: m.elements, model, elements)
+
+
+@pytest.fixture(scope="module")
+def sweeps():
+    """Every sweep the module checks, run grouped by model structure."""
+    out = {}
+    models = {name: load(name) for name in SWEPT}
+    for name in SWEPT:
+        out[name] = jaxsusp.run(models[name], CASE)
+        if name in DOUBLE_WISHBONES:  # same structure as the linear-spring double wishbones
+            out["unloaded", name] = jaxsusp.run(unloaded(models[name]), CASE)
+        if name == "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json":
+            for s in (1.0,) + SCALES:
+                model = scaled(models[name], s)
+                out["scaled", s] = jaxsusp.run(model, DESIGN_ONLY, throw=False)
+    return out
+
+
+@pytest.mark.parametrize("name", SWEPT)
+def test_sweep_completes(sweeps, name):
+    res = sweeps[name]
+    assert bool(np.all(np.asarray(res.converged)))
+    left, right = res.values["left"], res.values["right"]
+    z = np.asarray(left["wheel_center_z_mm"])
+    np.testing.assert_allclose(z - z[DESIGN], CASE.values, atol=1e-6)
+    for key in ("toe_deg", "camber_deg", "kpi_deg", "caster_deg", "r_k_mm", "wheel_rate_N_per_mm"):
+        if key in left:
+            assert np.all(np.isfinite(np.asarray(left[key]))), key
+            np.testing.assert_allclose(left[key], right[key], atol=1e-6, err_msg=key)
+    # The wheel load rises in bump (Chrono's design position is not always the loaded ride
+    # position: the generic MacPherson's spring is in tension there).
+    fz = np.asarray(res.states.vertical_force)[:, 0]
+    assert np.all(np.diff(fz) > 0)
+
+
+def ball_joint_line(name, R_mm):
+    """Steering-axis values of the line through the JSON ball joints (ISO frame, m)."""
+    d = read_json(DATA / name)
+    lbj = np.array(d["Lower Control Arm"]["Location Upright"])
+    ubj = np.array(d["Upper Control Arm"]["Location Upright"])
+    wc = np.array(d["Spindle"]["COM"])
+    e = (ubj - lbj) / np.linalg.norm(ubj - lbj)
+
+    def at_height(z):
+        return lbj + e * (z - lbj[2]) / e[2]
+
+    ground, centre = at_height(wc[2] - R_mm * 1e-3), at_height(wc[2])
+    # Left wheel at +y (ISO): inboard is -y, ahead is +x; KPI + leans inward at the top,
+    # caster + leans rearward at the top.
+    return {
+        "kpi_deg": math.degrees(math.atan2(-e[1], e[2])),
+        "caster_deg": math.degrees(math.atan2(-e[0], e[2])),
+        "kingpin_offset_mm": (wc[1] - centre[1]) * 1e3,
+        "caster_offset_mm": (centre[0] - wc[0]) * 1e3,
+        "r_k_mm": (wc[1] - ground[1]) * 1e3,
+        "n_k_mm": (ground[0] - wc[0]) * 1e3,
+    }
+
+
+@pytest.mark.parametrize("name", DOUBLE_WISHBONES)
+def test_kinematic_axis_is_json_ball_joint_line(sweeps, name):
+    res = sweeps["unloaded", name]
+    assert abs(float(np.asarray(res.states.vertical_force)[DESIGN, 0])) < 1e-6
+    ref = ball_joint_line(name, 300.0)
+    for side in ("left", "right"):
+        for key, val in ref.items():
+            got = float(res.values[side][key][DESIGN])
+            assert abs(got - val) < 1e-6, (side, key, got, val)
+
+
+def test_bushing_rigid_limit(sweeps):
+    C_kin = np.asarray(sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront.json"].C[DESIGN])
+    norm = np.linalg.norm(C_kin)
+    errs = []
+    for s in (1.0,) + SCALES:
+        res = sweeps["scaled", s]
+        # The equilibrium is exact to 1e-5 N; the solver's absolute force tolerance (1e-7 N)
+        # is finer than float64 resolves with bushings stiffer than about 1e9 N/m, so its
+        # converged flag is not asked for beyond the unscaled rates.
+        assert float(res.states.residual[DESIGN]) < 1e-10
+        errs.append(np.linalg.norm(np.asarray(res.C[DESIGN]) - C_kin) / norm)
+    errs = np.array(errs)
+    assert errs[0] > 1.0  # Chrono's HMMWV bushings are soft: far from the rigid axle
+    # C(bushings) - C(ideal joints) is the bushings' own compliance: it falls as 1 / rate.
+    np.testing.assert_allclose(errs * np.array((1.0,) + SCALES), errs[0], rtol=0.2)
+    assert errs[-1] < 1e-2
+
+
+def test_json_and_converted_toml_build_the_same_model(tmp_path, capsys):
+    name = "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json"
+    steering = DATA / "hmmwv_steering_HMMWV_RackPinion.json"
+    out = tmp_path / "hmmwv.toml"
+    cmd = [sys.executable, "-m", "jaxsusp.convert", "chrono", str(DATA / name)]
+    cmd += ["--steering", str(steering), "--loaded-radius", "450", "-o", str(out)]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    assert "dropped" in p.stderr and "Damping" in p.stderr and str(out) in p.stdout
+    text = out.read_text()
+    assert "BSD-3-Clause" in text and 'frame = "iso"' in text
+    a = load(name, steering=steering, loaded_radius=450.0)
+    b = jaxsusp.load(out)
+    la, ta = jax.tree.flatten(a)
+    lb, tb = jax.tree.flatten(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert dict(a.info)["template"] == dict(b.info)["template"] == "double_wishbone"
+    # Rack gain from the pinion radius: 2*pi*0.1 m per revolution.
+    np.testing.assert_allclose(float(a.steering.pinion_ratio), 2 * math.pi * 0.1, rtol=1e-12)
+    np.testing.assert_allclose(float(a.wheels[0].loaded_radius), 0.45, rtol=1e-12)
+
+    # Never overwrites without --force, never the input (in-process: no second start).
+    assert convert.main(cmd[3:]) == 2 and "--force" in capsys.readouterr().err
+    assert out.read_text() == text
+    assert convert.main(cmd[3:] + ["--force"]) == 0
+    src = tmp_path / "copy.json"
+    src.write_text((DATA / name).read_text())
+    assert convert.main(["chrono", str(src), "-o", str(src), "--force"]) == 2
+    assert "input" in capsys.readouterr().err
+    assert src.read_text() == (DATA / name).read_text()
+
+
+def test_warning_names_dropped_keys_and_defaults():
+    with pytest.warns(ChronoWarning) as rec:
+        jaxsusp.load(DATA / "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json")
+    msg = str(rec[0].message)
+    for word in ("Spindle (Mass", "Shock", "Damping Linear", "Axle", "Upright", "300 mm"):
+        assert word in msg, word
+    # Damping is dropped, the stiffnesses are read (the DOF linear one has no free
+    # translation to act on in a revolute joint).
+    assert "Bushing Data (Damping Linear, Damping Rotational)" in msg
+    assert "Location" not in msg and "Bushing Data (Stiffness" not in msg
+
+
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_refused(name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(jaxsusp.ConfigError) as exc:
+            jaxsusp.load(DATA / name)
+    msg = str(exc.value)
+    assert str(DATA / name) in msg
+    for word in REFUSED[name]:
+        assert word in msg, (word, msg)
+
+
+def test_steering_files():
+    dw = DATA / "generic_suspension_DoubleWishbone.json"
+    m = load(dw.name, steering=DATA / "sedan_steering_Sedan_RackPinion.json")
+    r = read_json(DATA / "sedan_steering_Sedan_RackPinion.json")["Pinion"]["Radius"]
+    np.testing.assert_allclose(float(m.steering.pinion_ratio), 2 * math.pi * r, rtol=1e-12)
+    with pytest.raises(jaxsusp.ConfigError, match="PitmanArm.*cannot be mapped onto"):
+        jaxsusp.load(dw, steering=DATA / "hmmwv_steering_HMMWV_PitmanArm.json")
+    with pytest.raises(jaxsusp.ConfigError, match="not a steering file"):
+        jaxsusp.load(dw, steering=dw)
+    with pytest.raises(jaxsusp.ConfigError, match="Chrono JSON files only"):
+        jaxsusp.load(ROOT / "configs" / "double_wishbone.toml", steering=dw)
+
+
+def test_tolerant_json(tmp_path):
+    text = '{\n "a": "x // not a comment", /* block */\n "b": [1, 2,], // end\n}\n'
+    assert read_json_text(tmp_path, text) == {"a": "x // not a comment", "b": [1, 2]}
+    assert strip_json('{"s": "/* kept */"}') == '{"s": "/* kept */"}'
+    p = tmp_path / "bad.json"
+    p.write_text('{"Type": "Suspension",, }')
+    with pytest.raises(jaxsusp.ConfigError, match="bad.json: not valid JSON"):
+        jaxsusp.load(p)
+
+
+def test_bad_values_name_file_and_key(tmp_path):
+    src = (DATA / "generic_suspension_DoubleWishbone.json").read_text()
+    p = tmp_path / "dw.json"
+    p.write_text(src.replace('"Location Upright":         [-0.088, 0.808, 0.243]', '"x": 1'))
+    with pytest.raises(jaxsusp.ConfigError) as exc:
+        jaxsusp.load(p)
+    assert str(p) in str(exc.value) and '"Upper Control Arm" / "Location Upright"' in str(exc.value)
+    p.write_text(src.replace("369149.000", '"stiff"'))
+    with pytest.raises(jaxsusp.ConfigError, match='"Spring" / "Spring Coefficient"'):
+        jaxsusp.load(p)
+
+
+def read_json_text(tmp_path, text):
+    p = tmp_path / "t.json"
+    p.write_text(text)
+    return read_json(p)
