@@ -400,7 +400,7 @@ def _multilink(r: _Reader, pt) -> tuple:
         norm = math.sqrt(sum(x * x for x in spin))
         if norm < 1e-6:
             raise r.error((link, "Universal Joint Axis Link"), "parallel to the chassis axis")
-        bushings[name] = {"rigid": True, "axis": [round(x / norm, 12) for x in spin]}
+        bushings[name] = {"rigid": True, "spin_axis": [round(x / norm, 12) for x in spin]}
     _tierod(pt, hp)
     hp["spring_upper"] = pt("Spring", "Location Chassis")
     hp["spring_lower"] = pt("Spring", "Location Link")

@@ -108,8 +108,8 @@ class AxleBuilder:
 
         ``kinematic``: ``"spherical"``; ``"inline"`` (the point may slide along
         ``kin_axis`` only: second pivot of an arm); ``"universal"`` (spherical with the spin
-        about ``kin_axis`` locked: inner end of a link; a bushing table's ``axis`` replaces
-        ``kin_axis``); ``"revolute"`` (spherical with rotation only about ``kin_axis``: an
+        about ``kin_axis`` locked: inner end of a link; a bushing table's ``spin_axis``
+        replaces ``kin_axis``); ``"revolute"`` (spherical with rotation only about ``kin_axis``: an
         arm on a single pivot bushing).
         """
         sec = self.cfg.table("bushings", required=self.mode != "kinematic")
@@ -118,13 +118,7 @@ class AxleBuilder:
         if b is not None:
             _check_bushing(b)
         if b is not None and b.has("axis"):
-            v = np.asarray(b.vector("axis"), float)
-            if np.linalg.norm(v) == 0:
-                raise b.error("axis", "must not be the zero vector")
-            v = self.cfg_frame_vec(v)
-            if self.side == "R":
-                v = v * np.array([1.0, -1.0, 1.0])
-            axis = tuple(float(x) for x in v / np.linalg.norm(v))
+            axis = self._frame_axis(b, "axis")
         if rigid:
             if kinematic == "inline":
                 h = least_aligned_axis(self._axis_vec(kin_axis))
@@ -141,8 +135,8 @@ class AxleBuilder:
                 return
             self.spherical(name, body, CHASSIS, point)
             if kinematic in ("universal", "revolute"):
-                if kinematic == "universal" and b is not None and b.has("axis"):
-                    kin_axis = axis
+                if kinematic == "universal" and b is not None and b.has("spin_axis"):
+                    kin_axis = self._frame_axis(b, "spin_axis")
                 h = least_aligned_axis(self._axis_vec(kin_axis))
                 self.joints.append(
                     Orientation(
@@ -181,6 +175,16 @@ class AxleBuilder:
                 curves=tuple(curves),
             )
         )
+
+    def _frame_axis(self, b: Section, key: str) -> tuple:
+        """A unit axis from a bushing table, in the Adams frame, mirrored on the right."""
+        v = np.asarray(b.vector(key), float)
+        if np.linalg.norm(v) == 0:
+            raise b.error(key, "must not be the zero vector")
+        v = self.cfg_frame_vec(v)
+        if self.side == "R":
+            v = v * np.array([1.0, -1.0, 1.0])
+        return tuple(float(x) for x in v / np.linalg.norm(v))
 
     def cfg_frame_vec(self, v):
         return v * np.array([-1.0, -1.0, 1.0]) if self.cfg.data.get("frame") == "iso" else v
@@ -264,7 +268,7 @@ class AxleBuilder:
 
 def _check_bushing(b: Section):
     b.check_keys(
-        ("stiffness", "torsional", "axis", "rigid")
+        ("stiffness", "torsional", "axis", "spin_axis", "rigid")
         + tuple(f"curve_{a}" for a in ("x", "y", "z", "rx", "ry", "rz"))
     )
     if not b.boolean("rigid", False):

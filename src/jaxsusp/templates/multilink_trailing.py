@@ -11,8 +11,8 @@ The coil spring and the stops act between ``spring_lower`` (on the trailing link
 Bushings: ``uca_front``, ``uca_rear`` (local z along the pivot axis), ``lateral`` and
 ``trailing`` (local z along the link, chassis end to wheel carrier). Kinematic mode makes the
 A-arm pivots a revolute joint and each link's chassis end a universal joint: a ball joint with
-the link's spin locked about its own axis, or about the bushing table's ``axis`` when given
-(Chrono's universal joint locks the spin about the cross product of its two cross axes).
+the link's spin locked about its own axis, or about the bushing table's ``spin_axis`` when
+given (Chrono's universal joint locks the spin about the cross product of its two cross axes).
 """
 
 from ._builder import TemplateSpec
