@@ -16,6 +16,7 @@ structure in one module-scoped fixture.
 """
 
 import dataclasses
+import json
 import math
 import subprocess
 import sys
@@ -277,3 +278,42 @@ def read_json_text(tmp_path, text):
     p = tmp_path / "t.json"
     p.write_text(text)
     return read_json(p)
+
+
+def test_spring_and_stop_semantics():
+    # Chrono's NonlinearSpringForce: tension = map(length - free length). At the length where
+    # Chrono's table has (-0.1 m, -52791.592 N) the spring pushes with 52791.592 N.
+    name = "hmmwv_suspension_HMMWV_DoubleWishboneFront.json"
+    model = load(name)
+    spring = next(e for e in model.elements if isinstance(e, CoilSpring))
+    free = read_json(DATA / name)["Spring"]["Free Length"]
+    np.testing.assert_allclose(float(spring.compressive_force(free - 0.1)), 52791.592, rtol=1e-9)
+    assert float(spring.compressive_force(spring.L_design)) > 0  # compressed at design
+    # Minimum / Maximum Length -> stops whose clearances end at those lengths, with a
+    # monotone force (the spline through Chrono's table must not dip).
+    for stop in (e for e in model.elements if isinstance(e, Stop) and e.name.startswith("L.")):
+        edge = 0.15 if stop.kind == "bump" else 0.3
+        np.testing.assert_allclose(
+            float(stop.clearance), abs(float(stop.L_design) - edge), rtol=1e-9
+        )
+        f = np.array([float(stop.curve(jnp.asarray(x))) for x in np.linspace(0, 0.08, 161)])
+        assert np.all(np.diff(f) > 0)
+
+
+def test_pivot_bushing_config_errors(tmp_path):
+    data = read_json_text(tmp_path, (DATA / "generic_suspension_MacPhersonStrut.json").read_text())
+    data["Control Arm"]["Bushing Data"] = {"Stiffness Linear": 1e7, "Stiffness Rotational": 1e4}
+    p = tmp_path / "mcp.json"
+    p.write_text(json.dumps(data))
+    with pytest.raises(jaxsusp.ConfigError, match='"Control Arm" / "Bushing Data"'):
+        jaxsusp.load(p)
+    toml = ROOT / "configs" / "double_wishbone.toml"
+    text = toml.read_text()
+    bad = tmp_path / "dw.toml"
+    bad.write_text(text.replace("[bushings.lca_rear]", "[bushings.lca]"))
+    with pytest.raises(jaxsusp.ConfigError, match=r"\[bushings.lca\].*lca_pivot"):
+        jaxsusp.load(bad)
+    pivot = "lca_pivot = [-25.0, -360.0, 172.5]\n"
+    bad.write_text(text.replace("[hardpoints]\n", "[hardpoints]\n" + pivot))
+    with pytest.raises(jaxsusp.ConfigError, match=r"\[bushings.lca_front\].*one bushing"):
+        jaxsusp.load(bad)

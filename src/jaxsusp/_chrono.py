@@ -47,7 +47,11 @@ DEFAULT_PINION_RATIO_MM = 50.0
 # compliance jaxsusp puts between rack and steering wheel is made stiff.
 STEERING_COLUMN_RATE = 1.0e6  # N*mm/deg, hardy disc and torsion bar each
 # Chrono's default bump/rebound stop curve (SpringForce::enable_stops, "from ADAMS/Car
-# example"): penetration m -> force N.
+# example"): penetration m -> force N, interpolated linearly by Chrono. Its last point
+# (125 kN at 60 mm, a hard end ten times steeper than the segment before) is left out: the
+# C2 spline jaxsusp puts through the table would swing through it and dip to 2 kN at 45 mm
+# (a negative rate); without it the spline rises monotonically and continues beyond 50 mm
+# with its end slope (about 550 N/mm).
 CHRONO_STOP_CURVE = (
     (0.0, 0.0),
     (2.0e-3, 200.0),
@@ -59,7 +63,6 @@ CHRONO_STOP_CURVE = (
     (30.0e-3, 4500.0),
     (40.0e-3, 7500.0),
     (50.0e-3, 12500.0),
-    (60.0e-3, 125000.0),
 )
 N_PER_M = 1e-3  # N/m -> N/mm
 NM_PER_RAD = 1e3 * math.pi / 180.0  # N*m/rad -> N*mm/deg
