@@ -30,8 +30,8 @@ import pytest
 
 import jaxsusp
 from conftest import ROOT
-from jaxsusp import convert
-from jaxsusp._chrono import ChronoWarning, read_json, strip_json
+from jaxsusp import ChronoWarning, convert
+from jaxsusp._chrono import read_json, strip_json
 from jaxsusp._model import Bushing, CoilSpring, Stop
 
 DATA = ROOT / "data" / "chrono"
@@ -296,7 +296,7 @@ def test_spring_and_stop_semantics():
         np.testing.assert_allclose(
             float(stop.clearance), abs(float(stop.L_design) - edge), rtol=1e-9
         )
-        f = np.array([float(stop.curve(jnp.asarray(x))) for x in np.linspace(0, 0.08, 161)])
+        f = np.asarray(jax.vmap(stop.curve)(jnp.linspace(0.0, 0.08, 161)))
         assert np.all(np.diff(f) > 0)
 
 

@@ -11,6 +11,7 @@ _jax.config.update("jax_enable_x64", True)
 
 from ._characteristics import SIDE_KEYS as SIDE_KEYS  # noqa: E402
 from ._characteristics import characteristics as characteristics  # noqa: E402
+from ._chrono import ChronoWarning as ChronoWarning  # noqa: E402
 from ._compliance import compliance_matrix as compliance_matrix  # noqa: E402
 from ._compliance import mirrored as mirrored  # noqa: E402
 from ._config import ConfigError as ConfigError  # noqa: E402
