@@ -105,7 +105,7 @@ def sweeps():
         if name in DOUBLE_WISHBONES:  # same structure as the linear-spring double wishbones
             out["unloaded", name] = jaxsusp.run(unloaded(models[name]), CASE)
         if name == "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json":
-            for s in (1.0,) + SCALES:
+            for s in SCALES:
                 model = scaled(models[name], s)
                 out["scaled", s] = jaxsusp.run(model, DESIGN_ONLY, throw=False)
     return out
@@ -166,12 +166,13 @@ def test_kinematic_axis_is_json_ball_joint_line(sweeps, name):
 def test_bushing_rigid_limit(sweeps):
     C_kin = np.asarray(sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront.json"].C[DESIGN])
     norm = np.linalg.norm(C_kin)
-    errs = []
-    for s in (1.0,) + SCALES:
+    bushed = sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json"]
+    errs = [np.linalg.norm(np.asarray(bushed.C[DESIGN]) - C_kin) / norm]
+    for s in SCALES:
         res = sweeps["scaled", s]
         # The equilibrium is exact to 1e-5 N; the solver's absolute force tolerance (1e-7 N)
         # is finer than float64 resolves with bushings stiffer than about 1e9 N/m, so its
-        # converged flag is not asked for beyond the unscaled rates.
+        # converged flag is not asked for here.
         assert float(res.states.residual[DESIGN]) < 1e-10
         errs.append(np.linalg.norm(np.asarray(res.C[DESIGN]) - C_kin) / norm)
     errs = np.array(errs)
