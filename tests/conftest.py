@@ -1,17 +1,7 @@
 import os
 from pathlib import Path
 
-# The suite is compile-bound (XLA compiles a solver per model structure, a few dozen of them).
-# LLVM's backend optimisation takes about a third of each compilation and buys run time the
-# tests do not need, so the tests (and the CLI and notebook subprocesses they start, which
-# inherit the environment) compile at optimisation level 0. Results agree with the optimised
-# build to rounding. JAXSUSP_TEST_XLA_OPT=1 keeps the default level.
-if not os.environ.get("JAXSUSP_TEST_XLA_OPT"):
-    _flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_backend_optimization_level" not in _flags:
-        os.environ["XLA_FLAGS"] = (_flags + " --xla_backend_optimization_level=0").strip()
-
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 # No persistent XLA cache in the tests, for this process or the CLI subprocesses it starts: in

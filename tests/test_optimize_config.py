@@ -5,12 +5,13 @@ optimiser evaluates (points, derived lengths and preloads, rates, curves), for e
 and for an ISO-frame config, with tied, split and log-scaled variables.
 """
 
+import tomllib
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-import tomllib
 
 import jaxsusp
 from conftest import CONFIGS

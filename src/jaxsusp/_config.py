@@ -7,9 +7,8 @@ converted from user units (mm, N, N/mm, N*mm/deg, deg) to SI here, once.
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
 import tomllib
+from pathlib import Path
 
 DEG = math.pi / 180.0
 
