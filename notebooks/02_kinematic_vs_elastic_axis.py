@@ -137,7 +137,7 @@ for ax, res, title in (
     )
     ax.plot(0, 0, "k+", ms=14, label="contact patch")
     lim = 1.25 * max(
-        60.0, *(np.max(np.abs(left(res, k))) for k in ("r_k_mm", "n_k_mm", "r_e_mm", "n_e_mm"))
+        110.0, *(np.max(np.abs(left(res, k))) for k in ("r_k_mm", "n_k_mm", "r_e_mm", "n_e_mm"))
     )
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
