@@ -24,8 +24,8 @@
 # configs/multilink_front.toml` runs; here it is step by step: the problem, the iterations,
 # the history, and the curves before and after.
 #
-# `JAXSUSP_SMOKE=1` stops after 2 iterations (the shipped design is not reached; the run only
-# shows that every part works).
+# `JAXSUSP_SMOKE=1` stops after 2 iterations (not every target is met yet; the run only shows
+# that every part works).
 
 # %%
 import os

@@ -97,7 +97,7 @@ def test_sensitivity_notebook_numbers(smoke):
     assert len(names) > 60 and "lower_outer.z" in names and "spring.rate" in names
     J = d["d_r_k_mm"]
     assert J.shape == (5, len(names)) and np.all(np.isfinite(J))
-    # Moving a ball joint moves the scrub radius; a link's axial rate barely does.
+    # Moving a ball joint outer point laterally moves the scrub radius.
     assert np.max(np.abs(J[:, names.index("lower_outer.y")])) > 1e-2
     m = re.search(r"largest relative difference (\S+)", r.stdout)
     assert m and float(m.group(1)) < 1e-5

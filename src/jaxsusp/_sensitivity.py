@@ -138,6 +138,8 @@ class Sensitivity:
         cols = np.arange(P.shape[1])
         if kind is not None:
             cols = cols[np.asarray(self.kinds)[cols] == kind]
+        if cols.size == 0:
+            return []
         score = np.nanmax(np.abs(P[:, cols]), axis=0)
         order = cols[np.argsort(-score)][:n]
         unit = {True: "per mm", False: "per +10 %"}
