@@ -28,6 +28,7 @@ import jax.numpy as jnp
 from ._compliance import compliance_matrix, mirrored
 from ._equilibrium import DEG, MM, State, loaded_radius
 from ._kc import axle_kc, side_kc, toe_camber, vehicle
+from ._linalg import with_model_linalg
 from ._model import Model
 
 RAD2DEG = 180.0 / jnp.pi
@@ -122,6 +123,7 @@ def spin_axis(model: Model, state: State, i: int):
 
 
 @eqx.filter_jit
+@with_model_linalg
 def characteristics(model: Model, state: State, C=None) -> dict:
     """All characteristic values at ``state``, per side and for the rack.
 

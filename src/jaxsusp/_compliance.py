@@ -13,9 +13,11 @@ picks the generalized-force rows of the wheel carriers and the rack.
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ._equilibrium import F0, K0, State, residual_released
+from ._linalg import solve, with_model_linalg
 from ._model import Model
 from ._sparse import residual_pattern, sparse_jacobian
 
@@ -36,18 +38,19 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
 
 
 @eqx.filter_jit
+@with_model_linalg
 def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
     A = tangent(model, state)
     rows = _dof_rows(model)
     E = jnp.zeros((A.shape[0], 18)).at[rows, jnp.arange(18)].set(1.0)
-    X = jnp.linalg.solve(A, E)
+    X = solve(A, E)
     return -X[rows, :] / F0
 
 
 # Mirror image (y -> -y) of a 6-vector [translation; rotation]: y flips, and the rotation,
 # an axial vector, flips its x and z components.
-MIRROR6 = jnp.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+MIRROR6 = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
 def mirrored(C: Float[Array, "18 18"]) -> Float[Array, "18 18"]:

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
+from ._linalg import with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
@@ -272,6 +273,7 @@ def _initial_guess(model: Model, init: State | None):
 
 
 @eqx.filter_jit
+@with_model_linalg
 def _solve(model, drivers, loads, init, max_steps):
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)

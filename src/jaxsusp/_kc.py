@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 
 from ._equilibrium import MM
+from ._linalg import solve
 from ._rotation import exp_so3
 
 RAD2DEG = 180.0 / jnp.pi
@@ -72,7 +73,7 @@ def alignment_rows(s):
 
 def _travel(Cs, v):
     iz = jnp.array([2, 8])
-    a = jnp.linalg.solve(Cs[iz][:, iz], v)
+    a = solve(Cs[iz][:, iz], v)
     return Cs[:, iz] @ a, a
 
 
@@ -124,7 +125,7 @@ def axle_kc(C, wc, R) -> dict:
     # Lines (P - cp_i) . (v_y, v_z)_i = 0 in the front view (y, z).
     A = jnp.stack([vel[0][1:], vel[1][1:]])
     b = jnp.stack([cp[0, 1:] @ vel[0][1:], cp[1, 1:] @ vel[1][1:]])
-    y_rc, z_rc = jnp.linalg.solve(A, b)
+    y_rc, z_rc = solve(A, b)
     ground = 0.5 * (cp[0, 2] + cp[1, 2])
     t = wc[1, 1] - wc[0, 1]
     _, a = _travel(C, jnp.array([1.0, -1.0]))

@@ -50,6 +50,7 @@ from ._equilibrium import (
     diagnose,
     failure_message,
 )
+from ._linalg import with_model_linalg
 from ._model import Model
 
 RAMP_STEPS = 5  # continuation steps from design to the first point of a sweep
@@ -303,6 +304,7 @@ def _ramp_rows(n):
 
 
 @eqx.filter_jit
+@with_model_linalg
 def _sweep(
     model: Model,
     drivers: Drivers,
@@ -343,6 +345,7 @@ def _sweep(
 
 
 @eqx.filter_jit
+@with_model_linalg
 def _sweep_cases(
     model: Model,
     drivers: Drivers,

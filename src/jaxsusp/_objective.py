@@ -26,6 +26,7 @@ import numpy as np
 
 from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
+from ._linalg import plain_model
 from ._loadcases import _parse_case, _sweep_cases, loadcases_from_config
 from ._model import Bushing, batch_deflection, extended
 
@@ -378,10 +379,14 @@ class Problem:
         d, lo, base = self.arrays
         return _sweep_cases(model, d, lo, base, 64)
 
-    def objective(self, z, params):
-        """Objective and its parts at `z` (see the module doc)."""
+    def objective(self, z, params, curves=False, plain_linalg=False):
+        """Objective and its parts at `z` (see the module doc); with `curves`, ``aux["curves"]``
+        holds every characteristic value of every load case (``res.values``, leaves shaped
+        ``(cases, P)``); with `plain_linalg`, the solves are plain JAX (``jaxsusp._linalg``)."""
         x = self.design.from_z(z)
         model = self.design.apply(x)
+        if plain_linalg:
+            model = plain_model(model)
         res = self.sweeps(model)
         ok = jnp.all(jnp.where(self.step_mask, res.converged, True))
         terms, values = [], []
@@ -407,7 +412,11 @@ class Problem:
             "values": values,
             "ok": ok,
             "converged": jnp.where(self.step_mask, res.converged, True),
+            "residual": res.states.residual,
+            "newton_steps": res.states.steps,
         }
+        if curves:
+            aux["curves"] = res.values
         return f, aux
 
     def _violations(self, model, res):

@@ -200,3 +200,80 @@ def targets_figure(problem, before: dict, after: dict, title: str):
     fig.suptitle(title + "  (shaded: target window)", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def _ranks(a):
+    a = np.asarray(a, float)
+    r = np.empty(len(a))
+    r[np.argsort(a, kind="stable")] = np.arange(len(a))
+    return r
+
+
+def rank_correlation(table: list, xcols: list, ycols: list) -> np.ndarray:
+    """Spearman rank correlation (ties broken by order) of every `ycols` column with every
+    `xcols` column over the rows of `table` whose values are finite; NaN where a column is
+    constant or fewer than three rows remain."""
+    out = np.full((len(ycols), len(xcols)), np.nan)
+    for i, yc in enumerate(ycols):
+        y = np.array([r[yc] for r in table], float)
+        for j, xc in enumerate(xcols):
+            x = np.array([r[xc] for r in table], float)
+            ok = np.isfinite(x) & np.isfinite(y)
+            if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+                continue
+            out[i, j] = np.corrcoef(_ranks(x[ok]), _ranks(y[ok]))[0, 1]
+    return out
+
+
+def plot_doe(problem, design, table: list, title: str, out):
+    """``margins.png`` (each target's margin over the samples that assembled, met share in the
+    title) and ``correlation.png`` (rank correlation of each margin with each variable)."""
+    from pathlib import Path
+
+    from ._doe import target_labels
+
+    plt = _plt()
+    out = Path(out)
+    labels = target_labels(problem)
+    ok = [r for r in table if r["status"] == "ok"]
+    n = len(labels)
+    cols = min(3, n)
+    nrows = -(-n // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.6 * cols, 3.0 * nrows), squeeze=False)
+    for i, lab in enumerate(labels):
+        ax = axes[i // cols][i % cols]
+        m = np.array([r[f"margin:{lab}"] for r in ok], float)
+        m = m[np.isfinite(m)]
+        if m.size:
+            ax.hist(m, bins=min(40, max(5, m.size // 4)), color="tab:blue", alpha=0.8)
+        ax.axvline(0.0, color="tab:red", lw=1.0)
+        met = sum(r[f"met:{lab}"] == "true" for r in ok)
+        ax.set_title(f"{lab}\nmet in {met}/{len(ok)}", fontsize=8)
+        ax.set_xlabel("margin (> 0: inside)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for j in range(n, nrows * cols):
+        axes[j // cols][j % cols].set_visible(False)
+    fig.suptitle(f"{title}: {len(ok)} assembled, {len(table) - len(ok)} failed", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "margins.png", dpi=110)
+    plt.close(fig)
+
+    xcols = [f"x:{v.name} [{v.unit}]" for v in design.variables]
+    ycols = [f"margin:{lab}" for lab in labels]
+    rho = rank_correlation(ok, xcols, ycols)
+    width = max(7.0, 3.0 + 0.06 * max(len(lab) for lab in labels) * 7 + 0.5 * len(xcols))
+    fig, ax = plt.subplots(figsize=(width, max(4.0, 2.8 + 0.4 * len(ycols))))
+    im = ax.imshow(np.nan_to_num(rho), cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
+    ax.set_xticks(
+        range(len(xcols)), [v.name for v in design.variables], rotation=60, ha="right", fontsize=7
+    )
+    ax.set_yticks(range(len(ycols)), labels, fontsize=7)
+    for i in range(rho.shape[0]):
+        for j in range(rho.shape[1]):
+            if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= 0.3:
+                ax.text(j, i, f"{rho[i, j]:.1f}", ha="center", va="center", fontsize=6)
+    fig.colorbar(im, ax=ax, label="rank correlation")
+    ax.set_title(f"{title}\nrank correlation of each margin with each variable", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "correlation.png", dpi=110)
+    plt.close(fig)

@@ -20,6 +20,8 @@ import lineax as lx
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
+from ._linalg import newton_solve
+
 
 class _NewtonState(eqx.Module):
     f: Float[Array, " n"]
@@ -65,8 +67,12 @@ class DampedNewton(optx.AbstractRootFinder):
 
         fx, aux = fn(y, args)
         J = jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(f_only, y)
-        sol = lx.linear_solve(lx.MatrixLinearOperator(J), fx, lx.LU(), throw=False)
-        diff = sol.value
+        # LU with partial pivoting (what lineax.LU does), called directly: lineax compares the
+        # vector's and the operator's structures including their sharding, which differ inside
+        # jax.shard_map (the DOE's sharded batches). A singular J gives a non-finite step.
+        diff = newton_solve(J, fx)
+        solved = jnp.all(jnp.isfinite(diff))
+        diff = jnp.where(solved, diff, 0.0)
         # Cap the step length (scaled units: 0.1 m, 0.1 rad, 10 kN): near a singular
         # configuration the Newton step can be huge; the cap keeps iterates physical.
         size = jnp.max(jnp.abs(diff))
@@ -83,9 +89,9 @@ class DampedNewton(optx.AbstractRootFinder):
         f_new = fc[k]
         finite = jnp.all(jnp.isfinite(new_y)) & jnp.all(jnp.isfinite(f_new))
         result = optx.RESULTS.where(
-            sol.result == lx.RESULTS.successful,
+            solved,
             optx.RESULTS.where(finite, optx.RESULTS.successful, optx.RESULTS.nonfinite),
-            optx.RESULTS.promote(sol.result),
+            optx.RESULTS.promote(lx.RESULTS.singular),
         )
         new_y = jnp.where(finite, new_y, y)
         new_state = _NewtonState(f=f_new, step_size=alphas[k], result=result, steps=state.steps + 1)

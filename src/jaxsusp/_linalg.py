@@ -1,0 +1,109 @@
+"""Dense linear solves, through LAPACK or in plain JAX.
+
+On the CPU, jaxlib runs a batched LU (``vmap`` of a solve) as a LAPACK custom call that splits
+the batch over XLA's intra-op thread pool from a thread of that same pool and waits for the
+pieces. With several CPU devices executing at once (a sharded DOE batch), every pool thread can
+end up waiting so, and the process hangs (seen with jax 0.10.2 on 2 cores and 2 or 4 devices).
+Inside :func:`plain_jax` the solves of this package are Gaussian elimination with partial
+pivoting written in JAX (``lax.fori_loop``): no custom call, so no hang, and the same
+arithmetic whatever the device count. Outside it they are ``jnp.linalg.solve`` and
+``jax.scipy.linalg.lu_factor``/``lu_solve``, as before. Only tracing is affected.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+
+import jax
+import jax.numpy as jnp
+
+_PLAIN = [False]
+
+
+@contextlib.contextmanager
+def plain_jax(on: bool = True):
+    """Trace the solves of this package as plain JAX loops (see the module doc)."""
+    old = _PLAIN[0]
+    _PLAIN[0] = bool(on)
+    try:
+        yield
+    finally:
+        _PLAIN[0] = old
+
+
+def lu_factor(A):
+    """(LU, perm): ``A[perm] = L @ U``, L unit lower (below the diagonal of LU), U upper."""
+    n = A.shape[-1]
+    idx = jnp.arange(n)
+
+    def body(k, carry):
+        a, perm = carry
+        col = jnp.where(idx >= k, jnp.abs(a[:, k]), -1.0)
+        p = jnp.argmax(col)
+        rk, rp = a[k], a[p]
+        a = a.at[k].set(rp).at[p].set(rk)
+        pk, pp = perm[k], perm[p]
+        perm = perm.at[k].set(pp).at[p].set(pk)
+        below = idx > k
+        lcol = jnp.where(below, a[:, k] / a[k, k], 0.0)
+        a = a - jnp.outer(lcol, jnp.where(idx > k, a[k], 0.0))
+        a = a.at[:, k].set(jnp.where(below, lcol, a[:, k]))
+        return a, perm
+
+    return jax.lax.fori_loop(0, n, body, (A, idx))
+
+
+def lu_solve(lu, perm, b):
+    """Solve ``A x = b`` from :func:`lu_factor`; `b` is (n,) or (n, m)."""
+    n = lu.shape[-1]
+    idx = jnp.arange(n)
+    x = b[perm]
+
+    def fwd(i, x):
+        row = jnp.where(idx < i, lu[i], 0.0)
+        return x.at[i].add(-(row @ x))
+
+    def bwd(j, x):
+        i = n - 1 - j
+        row = jnp.where(idx > i, lu[i], 0.0)
+        return x.at[i].set((x[i] - row @ x) / lu[i, i])
+
+    x = jax.lax.fori_loop(0, n, fwd, x)
+    return jax.lax.fori_loop(0, n, bwd, x)
+
+
+def solve(A, b):
+    """``A x = b`` (`b`: (n,) or (n, m))."""
+    if _PLAIN[0]:
+        return lu_solve(*lu_factor(A), b)
+    return jnp.linalg.solve(A, b)
+
+
+def newton_solve(J, f):
+    """The Newton step ``J^-1 f`` (LU with partial pivoting either way)."""
+    if _PLAIN[0]:
+        return lu_solve(*lu_factor(J), f)
+    return jax.scipy.linalg.lu_solve(jax.scipy.linalg.lu_factor(J), f)
+
+
+def with_model_linalg(fn):
+    """Trace `fn(model, ...)` with the solves its model asks for: ``model.meta("linalg")`` is
+    ``"plain"`` for :func:`plain_jax`. The model's static data is part of every jit cache key,
+    so the nested jit-compiled functions of a sweep are traced again, not reused, when it
+    changes (a module flag alone would not be)."""
+
+    @functools.wraps(fn)
+    def wrapper(model, *args, **kwargs):
+        with plain_jax(model.meta("linalg", "lapack") == "plain"):
+            return fn(model, *args, **kwargs)
+
+    return wrapper
+
+
+def plain_model(model):
+    """`model` marked to trace its solves as plain JAX (see :func:`with_model_linalg`)."""
+    import dataclasses
+
+    info = tuple(kv for kv in model.info if kv[0] != "linalg") + (("linalg", "plain"),)
+    return dataclasses.replace(model, info=info)
