@@ -1,7 +1,13 @@
 import os
 from pathlib import Path
 
-import jax
+# Four CPU devices, for the sharded DOE batches (tests/test_doe.py); everything else runs on
+# the first. Set before JAX starts a backend; the CLI subprocesses inherit it.
+_flag = "--xla_force_host_platform_device_count=4"
+if _flag not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _flag).strip()
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 # No persistent XLA cache in the tests, for this process or the CLI subprocesses it starts: in

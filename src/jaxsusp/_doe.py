@@ -208,11 +208,15 @@ class Evaluator:
         self._fn = _COMPILED[key]
 
     def __call__(self, z) -> dict:
-        """Outputs (numpy, leading axis the rows of `z`) for ``len(z) <= size`` samples."""
+        """Outputs (numpy, leading axis the rows of `z`), a batch of :attr:`size` at a time."""
         z = np.asarray(z, float)
+        if z.ndim != 2 or z.shape[0] == 0 or z.shape[1] != self.problem.n:
+            raise ValueError(f"expected samples of shape (n, {self.problem.n}), got {z.shape}")
+        parts = [self._batch(z[i : i + self.size]) for i in range(0, len(z), self.size)]
+        return jax.tree_util.tree_map(lambda *a: np.concatenate(a), *parts)
+
+    def _batch(self, z) -> dict:
         n = z.shape[0]
-        if not 0 < n <= self.size:
-            raise ValueError(f"a batch holds 1 to {self.size} samples, got {n}")
         full = np.concatenate([z, np.broadcast_to(z[:1], (self.size - n, z.shape[1]))])
         zg = jax.make_array_from_callback(full.shape, self.sharding, lambda idx: full[idx])
         params = jax.tree_util.tree_map(

@@ -41,6 +41,7 @@ TOP_LEVEL = (
     "vehicle",
     "loadcase",
     "optimize",
+    "doe",
 )
 
 
