@@ -101,8 +101,16 @@ def config(tmp_path_factory):
 def setup(config):
     assert jax.device_count() == 4, "conftest forces 4 CPU devices"
     cfg, model, design, problem, _ = load_problem(config)
-    ev = _doe.Evaluator(problem, PER_DEVICE)
+    # With curves, so that every test (and the CLI with --curves) shares one compilation.
+    ev = _doe.Evaluator(problem, PER_DEVICE, curves=True)
     return cfg, design, problem, ev
+
+
+@pytest.fixture(scope="module")
+def one_device(setup):
+    """The same problem on one CPU device (LAPACK solves), ten samples per batch."""
+    _, _, problem, _ = setup
+    return _doe.Evaluator(problem, 10, jax.devices()[:1])
 
 
 @pytest.fixture(scope="module")
@@ -153,7 +161,7 @@ def test_samplers_are_seeded_prefixes_and_stratified():
     assert np.all(np.sum(s16 < 0.5, axis=0) == 8)
 
 
-def test_sharded_batch_equals_unsharded(setup, batch):
+def test_sharded_batch_equals_unsharded(setup, batch, one_device):
     """4 devices (shard_map, padded batch) against one device without a mesh, the same
     plain-JAX solves: equal to rounding; against the 1-device LAPACK path: to 1e-9."""
     _, design, problem, ev = setup
@@ -162,7 +170,7 @@ def test_sharded_batch_equals_unsharded(setup, batch):
     ref = _doe.unsharded(problem, z, plain=True)
     rows = _doe.rows(problem, design, np.arange(10), out)
     _rows_equal(rows, _doe.rows(problem, design, np.arange(10), ref), rtol=1e-11)
-    one = _doe.Evaluator(problem, 10, jax.devices()[:1])
+    one = one_device
     assert not one.plain
     _rows_equal(rows, _doe.rows(problem, design, np.arange(10), one(z)), 1e-9, residuals=False)
 
@@ -188,20 +196,27 @@ def test_failed_samples_are_reported_and_the_rest_kept(setup, batch):
         assert r["status"] == "ok" and math.isfinite(r["objective"])
 
 
-def test_rows_check_against_the_optimiser(setup, batch):
-    """Worst value, margin and met follow from the values the optimiser's objective gives."""
+def test_rows_follow_from_the_curves(setup, batch):
+    """Worst value, margin and met of a row, recomputed from the sample's full curves (every
+    characteristic value over every step), and the variables from the optimiser's mapping."""
     _, design, problem, _ = setup
     z, out = batch
     rows = _doe.rows(problem, design, np.arange(10), out)
     labels = _doe.target_labels(problem)
+    curves = out["curves"]
     for i in (0, 5):
-        f, aux = problem.value(jnp.asarray(z[i]))
-        assert rows[i]["objective"] == pytest.approx(float(f), rel=1e-9)
         x = np.asarray(design.from_z(jnp.asarray(z[i])))
         for v, xv in zip(design.variables, x):
             assert rows[i][f"x:{v.name} [{v.unit}]"] == pytest.approx(float(xv), rel=1e-12)
-        for t, lab, vals, m in zip(problem.targets, labels, aux["values"], problem.masks):
-            v = np.asarray(vals)[np.asarray(m)].ravel()
+        for t, lab, m, k in zip(problem.targets, labels, problem.masks, problem.case_index):
+            cols = []
+            for side in t.sides:
+                val = 0.0
+                for sign, group, key in t.terms:
+                    src = curves[side] if group == "side" else curves[group]
+                    val = val + sign * src[key][i, k]
+                cols.append(val)
+            v = np.stack(cols, -1)[np.asarray(m)].ravel()
             lo, hi = t.window
             margin = np.minimum(v - lo, hi - v).min()
             assert rows[i][f"margin:{lab}"] == pytest.approx(margin, rel=1e-8, abs=1e-9)
@@ -214,17 +229,17 @@ def _meta(config, problem, design, **kw):
     return _doe.study_meta(config, problem, design, settings)
 
 
-def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, tmp_path):
+def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, one_device, tmp_path):
     from jaxsusp.doe import run_study
 
     _, design, problem, ev = setup
     z = _doe.unit_samples("sobol", problem.n, N, 0)
-    full, _ = _doe.Study.open(tmp_path / "full", _meta(config, problem, design))
+    full, _ = _doe.Study.open(tmp_path / "full", _meta(config, problem, design, curves=True))
     run_study(full, problem, design, ev, z)
     reference = full.read_all()
     assert [r["sample"] for r in reference] == list(range(N))
 
-    study, resumed = _doe.Study.open(tmp_path / "cut", _meta(config, problem, design))
+    study, resumed = _doe.Study.open(tmp_path / "cut", _meta(config, problem, design, curves=True))
     assert not resumed
 
     def ctrl_c(done, failed, seconds):  # Ctrl-C once the first batch is written
@@ -235,11 +250,10 @@ def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, tmp_path):
     assert [r["sample"] for r in study.read_all()] == list(range(8))
     # A chunk caught half-written is a temporary file: ignored, removed, its samples redone.
     (study.chunks / "part-000002.csv.tmp").write_text("sample,status\n8,ok\n")
-    again, resumed = _doe.Study.open(tmp_path / "cut", _meta(config, problem, design))
+    again, resumed = _doe.Study.open(tmp_path / "cut", _meta(config, problem, design, curves=True))
     assert resumed
     # Resumed with another batch size and device count (one device, LAPACK solves).
-    one = _doe.Evaluator(problem, 10, jax.devices()[:1])
-    count = run_study(again, problem, design, one, z)
+    count = run_study(again, problem, design, one_device, z)
     assert count == {"done": N, "new": 4, "failed_new": 0}
     assert not list(again.chunks.glob("*.tmp*"))
     _rows_equal(again.read_all(), reference, rtol=1e-9)
@@ -277,8 +291,7 @@ def test_parquet_chunks_and_curves(config, setup, tmp_path):
     pytest.importorskip("pyarrow")  # in the test extra; skipped only outside it
     from jaxsusp.doe import run_study
 
-    _, design, problem, _ = setup
-    ev = _doe.Evaluator(problem, PER_DEVICE, curves=True)
+    _, design, problem, ev = setup
     meta = _meta(config, problem, design, format="parquet", curves=True)
     study, _ = _doe.Study.open(tmp_path / "pq", meta)
     z = _doe.unit_samples("sobol", problem.n, N, 0)
@@ -305,6 +318,7 @@ def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, caps
 
     out = tmp_path / "cli"
     argv = [str(config), "--samples", str(N), "--batch", str(PER_DEVICE), "--out", str(out)]
+    argv += ["--curves"]  # the fixture's compilation
     before = config.read_bytes()
     real = cli.Progress.__call__
 
@@ -326,7 +340,7 @@ def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, caps
         rows = list(csv.DictReader(fh))
     assert [int(r["sample"]) for r in rows] == list(range(N))
     assert all(r["status"] == "ok" for r in rows)
-    for name in ("summary.md", "margins.png", "correlation.png", "study.json"):
+    for name in ("summary.md", "margins.png", "correlation.png", "study.json", "curves.npz"):
         assert (out / name).is_file(), name
     meta = json.loads((out / "study.json").read_text())
     assert meta["method"] == "sobol" and meta["samples"] == N

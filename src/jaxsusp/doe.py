@@ -34,6 +34,18 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxsusp._doe import (  # noqa: F401  (the Python API, re-exported)
+    DoeSettings,
+    Evaluator,
+    Study,
+    columns,
+    rows,
+    study_meta,
+    target_labels,
+    unit_samples,
+    unsharded,
+)
+
 
 def _parser():
     p = argparse.ArgumentParser(
@@ -152,8 +164,6 @@ def run_study(study, problem, design, evaluator, z, *, progress=None, writer=Tru
     KeyboardInterrupt through (the chunks written so far are complete)."""
     import jax
 
-    from jaxsusp._doe import rows
-
     n = len(z)
     if writer:
         done, number = study.done()
@@ -177,7 +187,7 @@ def run_study(study, problem, design, evaluator, z, *, progress=None, writer=Tru
         table = rows(problem, design, idx, out)
         if writer:
             curves = None
-            if evaluator.curves:
+            if evaluator.curves and study.meta.get("curves"):
                 from jaxsusp._doe import _flat_curves
 
                 curves = _flat_curves(out["curves"])
@@ -193,7 +203,6 @@ def run_study(study, problem, design, evaluator, z, *, progress=None, writer=Tru
 
 
 def write_summary(out: Path, config: str, problem, table: list, total: int, meta: dict):
-    from jaxsusp._doe import target_labels
     from jaxsusp.optimize import _table_md
 
     ok = [r for r in table if r["status"] == "ok"]
@@ -272,7 +281,6 @@ def main(argv=None) -> int:
     import jax
 
     import jaxsusp
-    from jaxsusp._doe import Evaluator, Study, study_meta, unit_samples
     from jaxsusp._objective import load_problem
 
     try:
