@@ -18,6 +18,9 @@ with ``--no-plain-reference``) separates the effect of the devices from that of 
 The parent prints a table with the speed-ups over one device, measured in the same run, and
 writes every figure and the machine to JSON (``--json``). On a CPU the "devices" are slices of
 one CPU (they share its cores): see ``benchmarks/README.md`` for what the figures mean there.
+
+Exit codes: 0 every run finished; 1 a run failed or timed out (``--timeout``, per child; its
+row says so); 2 bad input (one-line message).
 """
 
 from __future__ import annotations
@@ -134,12 +137,17 @@ def child(a) -> int:
     load_start = os.getloadavg()[0]
     first_s, _, _, ok = call(0)
     times, cpu, rows_s = [], [], []
+    busy0, c0, t0 = _machine_busy_s(), time.process_time(), time.perf_counter()
     for k in range(1, a.batches + 1):
         dt, dc, rt, okk = call(k)
         times.append(dt)
         cpu.append(dc)
         rows_s.append(rt)
         ok += okk
+    busy1, c1, t1 = _machine_busy_s(), time.process_time(), time.perf_counter()
+    others = None
+    if busy0 is not None and busy1 is not None:
+        others = max((busy1 - busy0) - (c1 - c0), 0.0) / (t1 - t0)
     median = statistics.median(times)
     res = {
         "devices": n,
@@ -159,6 +167,7 @@ def child(a) -> int:
         "median_batch_s": median,
         "samples_per_s": size / median,
         "cores_busy": sum(cpu) / sum(times),
+        "other_cores_busy": others,
         "rows_s": statistics.median(rows_s),
         "samples": size * (a.batches + 1),
         "converged": sum(ok) / len(ok),
@@ -173,6 +182,17 @@ def child(a) -> int:
     )
     _emit(res)
     return 0
+
+
+def _machine_busy_s():
+    """CPU seconds the whole machine has been busy (every process; /proc/stat), or None."""
+    try:
+        with open("/proc/stat") as fh:
+            f = [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = f
+    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
 
 
 def _force_plain(ev, problem):
@@ -279,6 +299,8 @@ def platform_note(runs: list, mach: dict) -> str:
             f"machine's {mach['cores_usable']} usable cores; the figures show how the DOE splits "
             f"over CPU devices, not how it scales over GPUs or hosts (same code path there)."
         )
+    if not plats:
+        return "No run finished."
     return f"JAX ran on {', '.join(sorted(p for p in plats if p))} devices."
 
 
@@ -392,32 +414,53 @@ def _f(x, fmt, unit=""):
     return "–" if x is None else format(x, fmt) + unit
 
 
+BUSY = 0.2  # other processes' cores above which a run is flagged as disturbed
+
+
+def disturbed(results) -> list:
+    """Labels of the runs during whose timed batches other processes kept the CPU busy."""
+    return [
+        _label(r)
+        for r in results["runs"]
+        if "error" not in r and (r.get("other_cores_busy") or 0.0) > BUSY
+    ]
+
+
 def table(results) -> str:
     sp = results["speedup"]
     lines = [
-        f"{'devices':>11s} {'batch':>5s} {'1st call':>8s} {'compile':>7s} {'samples/s':>9s}"
-        f" {'vs 1 dev':>8s} {'vs 1 plain':>10s} {'solves':>9s} {'converged':>9s} {'cores':>5s}"
+        f"{'devices':>9s} {'batch':>5s} {'1st call':>8s} {'compile':>7s} {'samples/s':>9s}"
+        f" {'vs 1 dev':>8s} {'vs plain':>8s} {'solves':>9s} {'converged':>9s}"
+        f" {'cores':>5s} {'others':>6s}"
     ]
     for r in results["runs"]:
         if "error" in r:
-            lines.append(f"{_label(r):>11s}  {r['error']}")
+            lines.append(f"{_label(r):>9s}  {r['error']}")
             continue
         s = sp[_label(r)]
         lines.append(
-            f"{_label(r):>11s} {r['batch']:5d} {r['first_call_s']:7.1f}s {r['compile_s']:6.1f}s"
+            f"{_label(r):>9s} {r['batch']:5d} {r['first_call_s']:7.1f}s {r['compile_s']:6.1f}s"
             f" {r['samples_per_s']:9.2f} {_f(s['over_1_device'], '7.2f', 'x'):>8s}"
-            f" {_f(s['over_1_device_plain'], '9.2f', 'x'):>10s} {r['solves']:>9s}"
-            f" {r['converged']:9.2f} {_f(r.get('cores_busy'), '5.2f')}"
+            f" {_f(s['over_1_device_plain'], '7.2f', 'x'):>8s} {r['solves']:>9s}"
+            f" {r['converged']:9.2f} {_f(r.get('cores_busy'), '5.2f'):>5s}"
+            f" {_f(r.get('other_cores_busy'), '6.2f'):>6s}"
         )
     lines += [
-        "(batch: samples per call, per-device x devices; 1st call: trace + compile + one batch;",
-        " compile: 1st call minus the median batch; samples/s: median over the timed batches;",
-        " vs 1 dev: over one device with LAPACK solves, the Evaluator's choice there; vs 1 plain:",
-        " over one device with plain-JAX solves, as several CPU devices use; cores: CPU time"
-        " over wall",
-        " time in the timed batches, this process's threads only)",
+        "(batch: samples per call = per-device x devices (weak scaling); 1st call: trace +",
+        " compile + one batch; compile: 1st call minus the median batch; samples/s: median over",
+        " the timed batches; vs 1 dev: over 1 device with LAPACK solves, the Evaluator's choice",
+        " there; vs plain: over 1 device with plain-JAX solves, as several CPU devices use;",
+        " cores / others: CPU seconds per second of this run / of every other process on the",
+        " machine, over the timed batches)",
     ]
     lines += textwrap.wrap(results["platform_note"], 96)
+    bad = disturbed(results)
+    if bad:
+        lines += textwrap.wrap(
+            f"warning: other processes kept more than {BUSY:g} cores busy during the timed "
+            f"batches of {', '.join(bad)}: those figures are not comparable with the others",
+            96,
+        )
     return "\n".join(lines)
 
 
@@ -431,19 +474,20 @@ def markdown(results) -> str:
         f"batch, {results['timed_batches']} timed batches ({results['total_s'] / 60:.0f} min).",
         "",
         "| devices | batch | 1st call | compile | samples/s | vs 1 device | vs 1 device, plain "
-        "| solves | converged | cores busy |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| solves | converged | cores busy | others busy |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results["runs"]:
         if "error" in r:
-            lines.append(f"| {_label(r)} | {r['error']} ||||||||")
+            lines.append(f"| {_label(r)} | {r['error']} |||||||||")
             continue
         s = sp[_label(r)]
         lines.append(
             f"| {_label(r)} | {r['batch']} | {r['first_call_s']:.0f} s | {r['compile_s']:.0f} s "
             f"| {r['samples_per_s']:.2f} | {_f(s['over_1_device'], '.2f', '×')} "
             f"| {_f(s['over_1_device_plain'], '.2f', '×')} | {r['solves']} "
-            f"| {r['converged']:.2f} | {_f(r.get('cores_busy'), '.2f')} |"
+            f"| {r['converged']:.2f} | {_f(r.get('cores_busy'), '.2f')} "
+            f"| {_f(r.get('other_cores_busy'), '.2f')} |"
         )
     return "\n".join(lines)
 
