@@ -27,7 +27,7 @@ CONFIGS = ROOT / "configs"
 
 # Longest-running files first: pytest-xdist hands out files in collection order, and the
 # notebook run (several minutes in one process) must not be the last file to start.
-SLOW_FIRST = ("test_notebooks.py", "test_optimize.py")
+SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_doe.py", "test_chrono.py")
 
 
 def pytest_collection_modifyitems(items):
