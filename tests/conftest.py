@@ -1,5 +1,14 @@
 import os
+import resource
 from pathlib import Path
+
+# A larger stack for XLA's compiler on the main thread: a worker once segfaulted inside
+# backend_compile late in a full run (intermittent; LLVM passes recurse deeply on the large
+# vmapped sweeps). The main thread's stack grows up to this limit; subprocesses inherit it.
+_soft, _hard = resource.getrlimit(resource.RLIMIT_STACK)
+_want = 512 * 2**20 if _hard == resource.RLIM_INFINITY else min(_hard, 512 * 2**20)
+if _soft != resource.RLIM_INFINITY and _soft < _want:
+    resource.setrlimit(resource.RLIMIT_STACK, (_want, _hard))
 
 # Four CPU devices, for the sharded DOE batches (tests/test_doe.py); everything else runs on
 # the first. Set before JAX starts a backend; the CLI subprocesses inherit it.
