@@ -373,3 +373,22 @@ def test_cli_bad_input_is_one_line(config, tmp_path):
         assert r.returncode == 2, r.stderr
         assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1
         assert expect in r.stderr, r.stderr
+
+
+def test_rank_correlation_is_spearman():
+    from scipy.stats import spearmanr
+
+    from jaxsusp._plots import rank_correlation
+
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=50)
+    table = [
+        {"a": float(a), "b": float(a**3 + 0.5 * rng.normal()), "c": 1.0, "d": float(-a)} for a in x
+    ]
+    table[3]["b"] = math.nan  # rows with a NaN are left out of that pair
+    rho = rank_correlation(table, ["a", "c"], ["b", "d"])
+    keep = [r for r in table if math.isfinite(r["b"])]
+    ref = spearmanr([r["a"] for r in keep], [r["b"] for r in keep]).statistic
+    assert rho[0, 0] == pytest.approx(ref, rel=1e-12)
+    assert rho[1, 0] == pytest.approx(-1.0)
+    assert np.isnan(rho[0, 1]) and np.isnan(rho[1, 1])  # a constant column has none

@@ -261,7 +261,7 @@ def plot_doe(problem, design, table: list, title: str, out):
     xcols = [f"x:{v.name} [{v.unit}]" for v in design.variables]
     ycols = [f"margin:{lab}" for lab in labels]
     rho = rank_correlation(ok, xcols, ycols)
-    width = max(7.0, 3.0 + 0.06 * max(len(lab) for lab in labels) * 7 + 0.5 * len(xcols))
+    width = min(16.0, max(7.0, 4.5 + 0.55 * len(xcols)))
     fig, ax = plt.subplots(figsize=(width, max(4.0, 2.8 + 0.4 * len(ycols))))
     im = ax.imshow(np.nan_to_num(rho), cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
     ax.set_xticks(
