@@ -7,8 +7,9 @@
   through the load stiffness; see test_kinematic_axis.py) and the stops removed, KPI, caster,
   kingpin and caster offsets and r_k/n_k at design equal the ball-joint line of the JSON
   points, computed here in Chrono's ISO frame with jaxsusp's sign conventions.
-- Bushing variants: with every bushing rate scaled by 10, 100, 1000 the compliance matrix
-  approaches that of the same axle on ideal joints, the error falling as 1 / rate.
+- Bushing variants: with every bushing rate scaled by 10, 100, 1000, 10^4 the +-50 mm sweep
+  converges and at every step the compliance matrix approaches that of the same axle on
+  ideal joints, the error falling as 1 / rate.
 - ``load(json)`` and ``load(convert(json))`` build the same model; the CLI never overwrites.
 
 Sweeps of the same model structure share one compilation, so the files are grouped by
@@ -61,8 +62,7 @@ REFUSED = {
     "hmmwv_suspensionTest_HMMWV_ST_front.json": ["not a suspension file", "SuspensionTestRig"],
 }
 DOUBLE_WISHBONES = [f for f in SWEPT if "DoubleWishbone" in f and "bushings" not in f]
-SCALES = (1e1, 1e2, 1e3)
-DESIGN_ONLY = jaxsusp.loadcase("design", "parallel_travel", 0.0, 0.0, 5)
+SCALES = (1e1, 1e2, 1e3, 1e4)
 
 
 def load(name, **kw):
@@ -106,8 +106,7 @@ def sweeps():
             out["unloaded", name] = jaxsusp.run(unloaded(models[name]), CASE)
         if name == "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json":
             for s in SCALES:
-                model = scaled(models[name], s)
-                out["scaled", s] = jaxsusp.run(model, DESIGN_ONLY, throw=False)
+                out["scaled", s] = jaxsusp.run(scaled(models[name], s), CASE, throw=False)
     return out
 
 
@@ -164,22 +163,30 @@ def test_kinematic_axis_is_json_ball_joint_line(sweeps, name):
 
 
 def test_bushing_rigid_limit(sweeps):
-    C_kin = np.asarray(sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront.json"].C[DESIGN])
-    norm = np.linalg.norm(C_kin)
+    """With every bushing rate x10 ... x1e4 the +-50 mm sweep converges at every step (the
+    solver's force rows are weighed by the axle's stiffness level), and at every step C
+    approaches that of the same axle on ideal joints as 1 / rate."""
+    kin = sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront.json"]
+    C_kin = np.asarray(kin.C)
+    norm = np.linalg.norm(C_kin, axis=(1, 2))
     bushed = sweeps["hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json"]
-    errs = [np.linalg.norm(np.asarray(bushed.C[DESIGN]) - C_kin) / norm]
+    errs = [np.linalg.norm(np.asarray(bushed.C) - C_kin, axis=(1, 2)) / norm]
     for s in SCALES:
         res = sweeps["scaled", s]
-        # The equilibrium is exact to 1e-5 N; the solver's absolute force tolerance (1e-7 N)
-        # is finer than float64 resolves with bushings stiffer than about 1e9 N/m, so its
-        # converged flag is not asked for here.
-        assert float(res.states.residual[DESIGN]) < 1e-10
-        errs.append(np.linalg.norm(np.asarray(res.C[DESIGN]) - C_kin) / norm)
-    errs = np.array(errs)
-    assert errs[0] > 1.0  # Chrono's HMMWV bushings are soft: far from the rigid axle
+        assert bool(np.all(np.asarray(res.converged))), s
+        assert float(np.max(np.asarray(res.states.residual))) < 1e-11
+        np.testing.assert_allclose(
+            res.values["left"]["wheel_center_z_mm"],
+            kin.values["left"]["wheel_center_z_mm"],
+            atol=1e-6,
+        )
+        errs.append(np.linalg.norm(np.asarray(res.C) - C_kin, axis=(1, 2)) / norm)
+    errs = np.array(errs)  # (scales, steps)
+    assert np.all(errs[0] > 1.0)  # Chrono's HMMWV bushings are soft: far from the rigid axle
     # C(bushings) - C(ideal joints) is the bushings' own compliance: it falls as 1 / rate.
-    np.testing.assert_allclose(errs * np.array((1.0,) + SCALES), errs[0], rtol=0.2)
-    assert errs[-1] < 1e-2
+    scale = np.array((1.0,) + SCALES)[:, None]
+    np.testing.assert_allclose(errs * scale, np.broadcast_to(errs[0], errs.shape), rtol=0.2)
+    assert np.all(errs[-1] < 1e-3)
 
 
 def test_json_and_converted_toml_build_the_same_model(tmp_path, capsys):

@@ -12,13 +12,15 @@ picks the generalized-force rows of the wheel carriers and the rack.
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._equilibrium import F0, K0, State, residual_released
+from ._equilibrium import F0, K0, State, local_jacobian, residual_released
 from ._linalg import solve, with_model_linalg
 from ._model import Model
+from ._solver import Factors, local_solve
 from ._sparse import residual_pattern, sparse_jacobian
 
 
@@ -46,6 +48,48 @@ def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     E = jnp.zeros((A.shape[0], 18)).at[rows, jnp.arange(18)].set(1.0)
     X = solve(A, E)
     return -X[rows, :] / F0
+
+
+@eqx.filter_custom_jvp
+def _inverse_apply(model, state, factors, rhs):
+    """``J^-1 rhs`` with ``J`` the solver's Jacobian at ``state`` in its local coordinates,
+    from the solver's factors of it. Differentiable in `model` and `state`: the tangent is
+    ``-J^-1 dJ J^-1 rhs`` with ``dJ`` the forward-mode derivative of the Jacobian, formed
+    only when derivatives are taken."""
+    del model, state
+    return local_solve(factors, rhs)
+
+
+@_inverse_apply.def_jvp
+def _inverse_apply_jvp(primals, tangents):
+    model, state, factors, rhs = primals
+    t_model, t_state, _, _ = tangents
+    X = local_solve(factors, rhs)
+    _, dJ = eqx.filter_jvp(local_jacobian, (model, state), (t_model, t_state))
+    if dJ is None:
+        return X, None
+    return X, -local_solve(factors, dJ @ X)
+
+
+def compliance_from_factors(model: Model, state: State, factors: Factors):
+    """:func:`compliance_matrix` from the solver's factors at a converged `state`: no
+    Jacobian or factorisation of its own.
+
+    The solver's Jacobian ``J = [[A, B], [Cr, D]]`` borders the released tangent ``A`` with
+    the driver unknowns (columns ``B``) and rows (``Cr``, ``D``). With ``J [X1; X2] = [E; 0]``
+    and ``J [V1; V2] = [0; I]``: ``A^-1 E = X1 - V1 V2^-1 X2`` (``V2`` is the inverse of the
+    Schur complement, so it is invertible whenever ``J`` is).
+    """
+    n = factors.lu.shape[0]
+    m = n - 3
+    rows = _dof_rows(model)
+    rhs = jnp.zeros((n, 21)).at[rows, jnp.arange(18)].set(1.0)
+    rhs = rhs.at[m + jnp.arange(3), 18 + jnp.arange(3)].set(1.0)
+    X = _inverse_apply(model, state, jax.lax.stop_gradient(factors), rhs)
+    X1, X2 = X[rows, :18], X[m:, :18]
+    V1, V2 = X[rows, 18:], X[m:, 18:]
+    Z = X1 - V1 @ solve(V2, X2)
+    return -Z / F0
 
 
 # Mirror image (y -> -y) of a 6-vector [translation; rotation]: y flips, and the rotation,

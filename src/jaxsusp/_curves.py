@@ -13,7 +13,9 @@ class Curve(eqx.Module):
     jump into C and into every gradient of a characteristic value. With natural end
     conditions the linear extrapolation joins with matching slope and zero curvature, and
     odd data (such as an EPS boost curve mirrored through zero) give an odd spline with zero
-    curvature at the origin. Both ``x`` and ``y`` are differentiable leaves.
+    curvature at the origin. ``x``, ``y`` and the knot curvatures ``M`` (computed from them
+    when the curve is made) are differentiable leaves; a curve whose values change is made
+    anew (:meth:`scaled`), so ``M`` always belongs to its ``x`` and ``y``.
 
     **Arguments:**
 
@@ -23,39 +25,25 @@ class Curve(eqx.Module):
 
     x: Float[Array, " n"]
     y: Float[Array, " n"]
+    M: Float[Array, " n"]
+
+    def __init__(self, x, y, M=None):
+        self.x = jnp.asarray(x)
+        self.y = jnp.asarray(y)
+        # The knot curvatures are computed once, when the curve is made: they are data of
+        # the model (differentiable leaves, like x and y), not work of every evaluation.
+        self.M = natural_spline_curvatures(self.x, self.y) if M is None else jnp.asarray(M)
+
+    def scaled(self, s):
+        """The curve with its values times ``s`` (the curvatures scale with them)."""
+        return Curve(self.x, self.y * s, self.M * s)
 
     def second_derivatives(self):
-        """Knot curvatures of the natural spline: the tridiagonal system solved by the Thomas
-        algorithm, unrolled over the (static, few) knots so that it is plain arithmetic that
-        XLA fuses (a LAPACK call per evaluation would dominate the residual under ``vmap``).
-        The system is symmetric and strictly diagonally dominant, so no pivoting is needed."""
-        x, y = self.x, self.y
-        n = x.shape[0]
-        if n < 3:
-            return jnp.zeros_like(y)
-        h = x[1:] - x[:-1]
-        d = (y[1:] - y[:-1]) / h
-        rhs = 6.0 * (d[1:] - d[:-1])
-        main = 2.0 * (h[:-1] + h[1:])
-        off = h[1:-1]
-        m = n - 2
-        cp, dp = [None] * m, [None] * m
-        cp[0] = off[0] / main[0] if m > 1 else None
-        dp[0] = rhs[0] / main[0]
-        for k in range(1, m):
-            den = main[k] - off[k - 1] * cp[k - 1]
-            cp[k] = off[k] / den if k < m - 1 else None
-            dp[k] = (rhs[k] - off[k - 1] * dp[k - 1]) / den
-        inner = [None] * m
-        inner[m - 1] = dp[m - 1]
-        for k in range(m - 2, -1, -1):
-            inner[k] = dp[k] - cp[k] * inner[k + 1]
-        z = jnp.zeros((), y.dtype)
-        return jnp.stack([z, *inner, z])
+        """Knot curvatures of the natural spline (computed when the curve was made)."""
+        return self.M
 
     def __call__(self, q):
-        x, y = self.x, self.y
-        M = self.second_derivatives()
+        x, y, M = self.x, self.y, self.M
         n = x.shape[0]
         # The interval: the number of inner knots at or below q (a comparison per knot,
         # which vectorises; a binary search is a loop per evaluation).
@@ -75,6 +63,35 @@ class Curve(eqx.Module):
         below = y[0] + s0 * (q - x[0])
         above = y[-1] + s1 * (q - x[-1])
         return jnp.where(q < x[0], below, jnp.where(q > x[-1], above, inside))
+
+
+def natural_spline_curvatures(x, y):
+    """Knot curvatures of the natural cubic spline through ``(x, y)``: the tridiagonal
+    system solved by the Thomas algorithm, unrolled over the (static, few) knots so that it
+    is plain arithmetic (differentiable, and no LAPACK call). The system is symmetric and
+    strictly diagonally dominant, so no pivoting is needed."""
+    n = x.shape[0]
+    if n < 3:
+        return jnp.zeros_like(y)
+    h = x[1:] - x[:-1]
+    d = (y[1:] - y[:-1]) / h
+    rhs = 6.0 * (d[1:] - d[:-1])
+    main = 2.0 * (h[:-1] + h[1:])
+    off = h[1:-1]
+    m = n - 2
+    cp, dp = [None] * m, [None] * m
+    cp[0] = off[0] / main[0] if m > 1 else None
+    dp[0] = rhs[0] / main[0]
+    for k in range(1, m):
+        den = main[k] - off[k - 1] * cp[k - 1]
+        cp[k] = off[k] / den if k < m - 1 else None
+        dp[k] = (rhs[k] - off[k - 1] * dp[k - 1]) / den
+    inner = [None] * m
+    inner[m - 1] = dp[m - 1]
+    for k in range(m - 2, -1, -1):
+        inner[k] = dp[k] - cp[k] * inner[k + 1]
+    z = jnp.zeros((), y.dtype)
+    return jnp.stack([z, *inner, z])
 
 
 def smooth_ramp(x, width):

@@ -278,7 +278,7 @@ def _replace_elem(model: Model, name: str, **fields) -> Model:
 
 
 def _scale_curve(c, s):
-    return eqx.tree_at(lambda cc: cc.y, c, c.y * s)
+    return c.scaled(s)
 
 
 class Design:

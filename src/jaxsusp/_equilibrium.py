@@ -14,11 +14,18 @@ Rows of the residual: generalized forces divided by ``F0`` (6 per body), joint e
 (m, angles times 1 m), one vertical driver row per wheel and one steering driver row. The
 driver rows choose, by 0/1 weights held as data (so one compiled solver serves every load
 case): wheel height (``z_wc - z_0``; with a tyre, the pad height ``z_wc - z_0 + F_up/k_t``)
-or vertical force; rack travel or steering-wheel angle. Convergence is ``max|f| < 1e-12``:
-forces within 1e-7 N, joints and drivers within 1e-12 m.
+or vertical force; rack travel or steering-wheel angle. Convergence is ``max|w f| < 1e-12``:
+forces within 1e-7 N (or, with rates above 2e7 N/m, within what float64 resolves of the
+stiffest element's force, ``k_max * 5e-15 m``), joints and drivers within 1e-12 m. The line
+search weighs the force rows by ``K0 / k_max`` so that a stiff axle's Newton steps are not
+rejected (:func:`_row_weights`).
 
 After each solve the increments are folded into the poses (``State.poses``); the next solve
-(continuation) and the compliance matrix start from there with zero increments.
+(continuation) starts from there with zero increments. The solver keeps the factors of its
+Jacobian at the solution (``_solver.Factors``): a sweep forms the compliance matrix from them
+(:func:`jaxsusp._compliance.compliance_from_factors`) and starts the next point's Newton
+iteration with them (the tangent predictor), so each operating point costs one Jacobian and
+one factorisation per Newton step and nothing more.
 """
 
 from __future__ import annotations
@@ -29,12 +36,16 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._linalg import with_model_linalg
+from ._linalg import factor, with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
+    Bushing,
+    CoilSpring,
     Model,
     Poses,
+    Stop,
+    TorsionBar,
     batch_deflection,
     batch_force,
     batch_residual,
@@ -42,7 +53,7 @@ from ._model import (
     grouped,
 )
 from ._rotation import exp_so3, left_jacobian
-from ._solver import DampedNewton
+from ._solver import DampedNewton, Factors, solution_factors
 from ._sparse import residual_pattern, sparse_jacobian
 
 K0 = 1e5  # N/m, multiplier scale
@@ -118,7 +129,8 @@ class State(eqx.Module):
     - `phi_sw`: held steering-wheel angle (rad).
     - `drivers`, `loads`: what the state was solved for.
     - `result`: optimistix result code (``optx.RESULTS.successful`` when converged).
-    - `residual`: max of the scaled residual at the solution.
+    - `residual`: max of the scaled residual at the solution, weighed as in the convergence
+      test (converged below 1e-12).
     - `steps`: Newton steps taken.
     """
 
@@ -272,28 +284,99 @@ def _initial_guess(model: Model, init: State | None):
     )
 
 
+def max_rate(model: Model):
+    """The axle's largest rate (N/m): of its bushings (translational, and rotational in
+    N*m/rad over 1 m^2; a curve's largest slope between its knots), springs, stops, tyres
+    and anti-roll bar; at least ``K0``."""
+    rates = [jnp.asarray(K0)]
+
+    def slope(c):
+        return jnp.max(jnp.abs(jnp.diff(c.y) / jnp.diff(c.x)))
+
+    for e in model.elements:
+        if isinstance(e, Bushing):
+            rates += [jnp.max(e.k), jnp.max(e.kt)]
+            rates += [slope(c) for c in e.curves if c is not None]
+        elif isinstance(e, (CoilSpring, Stop)):
+            if e.rate is not None:
+                rates.append(jnp.asarray(e.rate))
+            if e.curve is not None:
+                rates.append(slope(e.curve))
+        elif isinstance(e, TorsionBar) and e.rate is not None:
+            rates.append(jnp.asarray(e.rate))
+    for w in model.wheels:
+        if w.tyre_rate is not None:
+            rates.append(jnp.asarray(w.tyre_rate))
+    k = jnp.max(jnp.stack([jnp.abs(jnp.asarray(r, float)) for r in rates]))
+    return jax.lax.stop_gradient(k)
+
+
+RESOLVED_MOTION = 5e-15  # m: what float64 resolves of a position (about 20 ulp at 1 m)
+
+
+def _row_weights(model: Model):
+    """Solver row weights, for the merit and for the convergence test.
+
+    - Merit: the force rows by ``K0 / k_max`` (at most 1), so that a force residual counts as
+      the motion it causes in the stiffest element. Without it, the line search of a stiff
+      axle rejects good Newton steps because the force rows dominate ``|f|^2`` (the HMMWV
+      bushing axle took 11 steps per point, and did not converge with its rates x10).
+    - Convergence: forces to ``ATOL * F0`` (1e-7 N) as long as float64 resolves that; with
+      rates above ``ATOL * F0 / RESOLVED_MOTION`` (2e7 N/m) to ``k_max * RESOLVED_MOTION``,
+      what float64 resolves of the forces of the stiffest element.
+    """
+    nq = 6 * model.n_bodies
+    n = nq + n_joint_eqs(model) + 3
+    k = max_rate(model)
+    merit = jnp.ones(n).at[:nq].set(K0 / k)
+    floor = k * RESOLVED_MOTION / (ATOL * F0)
+    tol = jnp.ones(n).at[:nq].set(1.0 / jnp.maximum(floor, 1.0))
+    return merit, tol
+
+
+def local_jacobian(model: Model, state: State):
+    """The solver's Jacobian (rows and columns of ``_residual_solve``) in the local
+    coordinates at ``state`` (increments from its poses, multipliers, driver unknowns)."""
+    y0 = _initial_guess(model, state)
+    pattern = residual_pattern(model)
+    f = lambda y: _residual_solve(y, (model, state.poses, state.drivers, state.loads))  # noqa: E731
+    return sparse_jacobian(f, pattern)(y0)
+
+
 @eqx.filter_jit
 @with_model_linalg
-def _solve(model, drivers, loads, init, max_steps):
+def _solve_factored(model, drivers, loads, init, factors, max_steps):
+    """The equilibrium from `init` (or design), and the factors of the solver's Jacobian at
+    it in its local coordinates. `factors`: a previous solution's, for the first step (the
+    tangent predictor along a continuation), or ``None``."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)
     pattern = residual_pattern(model)
+    merit_w, tol_w = _row_weights(model)
     sol = optx.root_find(
         _residual_solve,
-        DampedNewton(atol=ATOL, jacobian=lambda f, y: sparse_jacobian(f, pattern)(y)),
+        DampedNewton(
+            n_bodies=model.n_bodies,
+            atol=ATOL,
+            jacobian=lambda f, y: sparse_jacobian(f, pattern)(y),
+            weights=merit_w,
+            tol_weights=tol_w,
+        ),
         y0,
         args=(model, ref, drivers, loads),
+        options=None if factors is None else {"factors": factors},
         adjoint=optx.ImplicitAdjoint(),
         max_steps=max_steps,
         throw=False,
     )
     dq, lam, up, phi = _unpack(model, sol.value)
-    # The solver's last residual (at the returned y), without evaluating the residual again.
-    res = jnp.max(jnp.abs(sol.state.f))
+    # The solver's last residual (at the returned y, weighed as in the convergence test),
+    # without evaluating the residual again.
+    res = jnp.max(jnp.abs(sol.state.f * tol_w))
     result = optx.RESULTS.where(
         jnp.isfinite(res) & (res < 10 * ATOL), sol.result, optx.RESULTS.nonlinear_divergence
     )
-    return State(
+    state = State(
         poses=compose(ref, dq),
         lam=lam,
         vertical_force=up,
@@ -304,6 +387,20 @@ def _solve(model, drivers, loads, init, max_steps):
         residual=res,
         steps=sol.stats["num_steps"],
     )
+    return state, solution_factors(sol.state.factors, sol.value, model.n_bodies)
+
+
+def start_factors(model: Model, drivers: Drivers, loads: Loads) -> Factors:
+    """Factors of the solver's Jacobian at the design configuration (a sweep's first start)."""
+    y0 = _initial_guess(model, None)
+    f = lambda y: _residual_solve(y, (model, model.design_poses(), drivers, loads))  # noqa: E731
+    lu, piv = factor(sparse_jacobian(f, residual_pattern(model))(y0))
+    eye = jnp.broadcast_to(jnp.eye(3, dtype=lu.dtype), (model.n_bodies, 3, 3))
+    return jax.lax.stop_gradient(Factors(lu, piv, eye))
+
+
+def _solve(model, drivers, loads, init, max_steps):
+    return _solve_factored(model, drivers, loads, init, None, max_steps)[0]
 
 
 def _is_traced(x) -> bool:

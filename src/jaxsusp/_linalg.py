@@ -87,6 +87,21 @@ def newton_solve(J, f):
     return jax.scipy.linalg.lu_solve(jax.scipy.linalg.lu_factor(J), f)
 
 
+def factor(A):
+    """LU factors of ``A`` for :func:`factor_solve` (LAPACK or plain JAX, as :func:`solve`)."""
+    if _PLAIN[0]:
+        return lu_factor(A)
+    return jax.scipy.linalg.lu_factor(A)
+
+
+def factor_solve(factors, b):
+    """``A^-1 b`` from :func:`factor` (`b`: (n,) or (n, m)); traced in the mode that made the
+    factors (a permutation vector in plain JAX, LAPACK's pivot swaps otherwise)."""
+    if _PLAIN[0]:
+        return lu_solve(*factors, b)
+    return jax.scipy.linalg.lu_solve(factors, b)
+
+
 def with_model_linalg(fn):
     """Trace `fn(model, ...)` with the solves its model asks for: ``model.meta("linalg")`` is
     ``"plain"`` for :func:`plain_jax`. The model's static data is part of every jit cache key,

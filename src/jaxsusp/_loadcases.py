@@ -39,16 +39,17 @@ import numpy as np
 import optimistix as optx
 
 from ._characteristics import characteristics
-from ._compliance import compliance_matrix
+from ._compliance import compliance_from_factors
 from ._config import ConfigError, Section
 from ._equilibrium import (
     Drivers,
     EquilibriumError,
     Loads,
     State,
-    _solve,
+    _solve_factored,
     diagnose,
     failure_message,
+    start_factors,
 )
 from ._linalg import with_model_linalg
 from ._model import Model
@@ -279,20 +280,29 @@ def _ramped(d, lo, base, f, ph, fb):
     return d, lo
 
 
-def _step_outputs(model, st, ph):
-    """C and the characteristic values on step rows (phase 2), zeros on ramp rows."""
+def _step_outputs(model, st, factors, ph):
+    """C (from the solver's factors) and the characteristic values on step rows (phase 2),
+    zeros on ramp rows."""
 
-    def outputs(st):
-        C = compliance_matrix(model, st)
+    def outputs(st, factors):
+        C = compliance_from_factors(model, st, factors)
         return C, characteristics(model, st, C)
 
-    shapes = jax.eval_shape(outputs, st)
+    shapes = jax.eval_shape(outputs, st, factors)
     return jax.lax.cond(
         ph == 2,
         outputs,
-        lambda st: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes),
+        lambda *_: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes),
         st,
+        factors,
     )
+
+
+def _first_factors(model, drivers, loads, base_loads):
+    """Factors at design for the first row of a sweep (ramp 1 at fraction 0)."""
+    d0, lo0 = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
+    d0, lo0 = _ramped(d0, lo0, base_loads, 0.0, 0, jnp.zeros(2))
+    return start_factors(model, d0, lo0)
 
 
 def _ramp_rows(n):
@@ -326,16 +336,17 @@ def _sweep(
     xs = (frac, phase, jax.tree_util.tree_map(pad, (drivers, loads)))
 
     def body(carry, x):
-        prev, fb = carry
+        prev, fb, fac = carry
         f, ph, (d, lo) = x
         d, lo = _ramped(d, lo, base_loads, f, ph, fb)
-        st = _solve(model, d, lo, prev, max_steps)
-        C, cv = _step_outputs(model, st, ph)
-        new = _keep_converged(st, prev)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb)), (st, C, cv)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
+        C, cv = _step_outputs(model, st, st_fac, ph)
+        new, fac = _keep_converged((st, st_fac), (prev, fac), st)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C, cv)
 
     start = _design_state(model)
-    _, out = jax.lax.scan(body, (start, jnp.zeros(2)), xs)
+    fac0 = _first_factors(model, drivers, loads, base_loads)
+    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0), xs)
     ref_toe = characteristics_toe(
         model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
     )
@@ -373,21 +384,31 @@ def _sweep_cases(
         jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x), rows, axis=0), base_loads),
     )
     start = _design_state(model)
+    # Every case starts at design; its first row is ramp 1 at fraction 0, the same for all
+    # but the steering driver's mode, which does not enter the released tangent.
+    fac0 = _first_factors(
+        model,
+        jax.tree_util.tree_map(lambda x: x[0], drivers),
+        jax.tree_util.tree_map(lambda x: x[0], loads),
+        jax.tree_util.tree_map(lambda x: jnp.asarray(x)[0], base_loads),
+    )
 
     def body(carry, x):
-        prev, fb = carry
+        prev, fb, fac = carry
         f, ph, first, (d, lo), base = x
-        prev = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a, start, prev
+        prev, fac = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a,
+            (start, fac0),
+            (prev, fac),
         )
         fb = jnp.where(first, 0.0, fb)
         d, lo = _ramped(d, lo, base, f, ph, fb)
-        st = _solve(model, d, lo, prev, max_steps)
-        C, cv = _step_outputs(model, st, ph)
-        new = _keep_converged(st, prev)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb)), (st, C, cv)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
+        C, cv = _step_outputs(model, st, st_fac, ph)
+        new, fac = _keep_converged((st, st_fac), (prev, fac), st)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C, cv)
 
-    _, out = jax.lax.scan(body, (start, jnp.zeros(2)), xs)
+    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0), xs)
     out = jax.tree_util.tree_map(
         lambda x: x.reshape((nc, rows) + x.shape[1:]) if eqx.is_array(x) else x, out
     )
@@ -398,11 +419,12 @@ def _sweep_cases(
     return SweepResult(values=cv, C=C, states=states)
 
 
-def _keep_converged(st, prev):
-    """The new state where it converged, else the last converged one (for the next start)."""
+def _keep_converged(new, prev, st):
+    """`new` (the state and its factors) where `st` converged, else `prev`: the last
+    converged point and its factors are where the next step starts."""
     ok = st.result == optx.RESULTS.successful
     return jax.tree_util.tree_map(
-        lambda a, b: jnp.where(ok, a, b) if eqx.is_array(a) else a, st, prev
+        lambda a, b: jnp.where(ok, a, b) if eqx.is_array(a) else a, new, prev
     )
 
 

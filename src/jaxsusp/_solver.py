@@ -3,11 +3,29 @@
 It plugs into ``optx.root_find`` so that the solution is differentiated with
 ``optx.ImplicitAdjoint`` (the iterations are never differentiated).
 
+Each step factorises the Jacobian at the point it has just accepted, so the factors of the
+last step are those of the Jacobian at the solution: the compliance matrix and the next
+operating point of a sweep use them (``Factors``), and no second Jacobian or factorisation
+is formed per operating point. A solve started from a previous solution with that solution's
+factors takes its first step with them: along a continuation that first step is the tangent
+predictor (the Jacobian of the last point applied to the change of the drivers and loads).
+
+The axle's unknowns are body increments ``(dp, theta)`` from the poses the solve starts at
+(``R = exp(theta) @ R_ref``), then multipliers and driver unknowns. A Jacobian at ``theta``
+relates to the one of the same residual in the local coordinates at that point (the next
+solve starts there with ``theta = 0``) by the left Jacobian ``T = J_l(theta)`` of every body:
+columns ``d(local) = T d(theta)``, rows of the rotational forces ``Q = T^T Q_local``, so
+``J_local^-1 = T J^-1 T^T`` (up to terms proportional to the residual, zero at the solution).
+``Factors.T`` holds the ``T`` of each body; :func:`local_solve` applies ``J_local^-1``.
+
 The line search tries a fixed ladder of step lengths at once (``vmap``), so the control
 flow is identical for every member of a batch. It accepts the longest step that satisfies
 Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``; the
-Newton step itself is capped in length first. Termination is on the residual itself:
-``max|f| < atol`` with ``f`` in the solver's scaled units.
+Newton step itself is capped in length first. The merit weighs the rows (the axle weighs
+its force rows by its stiffness level, so that a force residual counts as the motion it
+causes). Termination is on the residual itself: ``max|w f| < atol`` with ``f`` in the
+solver's scaled units and weights ``w`` of their own (the axle's loosen the force rows only
+where float64 cannot resolve the absolute tolerance).
 """
 
 from collections.abc import Callable
@@ -20,40 +38,113 @@ import lineax as lx
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._linalg import newton_solve
+from ._linalg import factor, factor_solve
+from ._rotation import left_jacobian
+
+
+class Factors(eqx.Module):
+    """LU factors of the solver's Jacobian at a point and the left Jacobians ``T`` (one
+    ``3 x 3`` per body) that turn them into the local coordinates there (module doc)."""
+
+    lu: Float[Array, "n n"]
+    piv: Array
+    T: Float[Array, "nb 3 3"]
+
+
+def _rotate(T, x, transpose: bool):
+    """Apply ``T`` (or ``T^T``) to the rotational entries of every body in ``x`` ((n,) or
+    (n, m)); multipliers and driver unknowns are left as they are."""
+    nb = T.shape[0]
+    nq = 6 * nb
+    q = x[:nq].reshape((nb, 2, 3) + x.shape[1:])
+    spec = "bji,bj...->bi..." if transpose else "bij,bj...->bi..."
+    rot = jnp.einsum(spec, T, q[:, 1])
+    q = jnp.stack([q[:, 0], rot], axis=1).reshape((nq,) + x.shape[1:])
+    return jnp.concatenate([q, x[nq:]])
+
+
+def local_solve(factors: Factors, r):
+    """``J_local^-1 r`` from the factors (``T J^-1 T^T r``)."""
+    x = factor_solve((factors.lu, factors.piv), _rotate(factors.T, r, transpose=True))
+    return _rotate(factors.T, x, transpose=False)
+
+
+def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
+    """The last step's factors in the local coordinates at the solution ``y``:
+    ``T = J_l(theta) T_step`` (``T_step`` is I for factors formed in this solve, and a
+    previous solution's ``T`` when the solve took no step, where ``theta = 0``)."""
+    theta = jax.lax.stop_gradient(y[: 6 * n_bodies]).reshape(n_bodies, 6)[:, 3:]
+    T = jax.vmap(left_jacobian)(theta) @ factors.T
+    return Factors(factors.lu, factors.piv, T)
 
 
 class _NewtonState(eqx.Module):
     f: Float[Array, " n"]
+    factors: Factors
     step_size: Float[Array, ""]
     result: optx.RESULTS
     steps: Int[Array, ""]
 
 
+def _factorise(J):
+    lu, piv = factor(J)
+    return lu, piv
+
+
 class DampedNewton(optx.AbstractRootFinder):
-    """Newton with backtracking on ``|f|^2``.
+    """Newton with backtracking on ``|f|^2``, keeping the factors of its last Jacobian.
 
     **Arguments:**
 
+    - `n_bodies`: bodies of the axle (the first ``6 n_bodies`` unknowns are their increments).
     - `atol`: convergence when ``max|f| < atol`` (``f`` is the scaled residual).
     - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
     - `ladder`: number of halvings tried by the line search.
     - `max_step`: the largest Newton step (max-norm, scaled units) before the line search.
     - `jacobian`: ``jacobian(f, y)``, the Jacobian of ``f`` at ``y``; default ``jax.jacfwd``
       (the axle passes its sparse, coloured one).
+    - `weights`: per-row weights of ``f`` in the line search's merit ``|w f|^2``.
+    - `tol_weights`: per-row weights of ``f`` in the convergence test ``max|w f| < atol``.
+      Neither changes the Newton step.
+
+    ``options={"factors": Factors}`` starts from the factors of a previous solution (in its
+    local coordinates, which are the ones this solve starts in); otherwise the Jacobian at
+    the starting point is formed and factorised first.
     """
 
+    n_bodies: int = eqx.field(static=True)
     rtol: float = 0.0
     atol: float = 1e-10
     norm: Any = optx.max_norm
     ladder: int = 10
     max_step: float = 0.1
     jacobian: Callable | None = None
+    weights: Array | None = None
+    tol_weights: Array | None = None
+
+    def _merit_norm(self, f):
+        return f if self.weights is None else f * self.weights
+
+    def _tol_norm(self, f):
+        return f if self.tol_weights is None else f * self.tol_weights
+
+    def _jac(self, fn, y, args):
+        f_only = lambda z: fn(z, args)[0]  # noqa: E731
+        return jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(f_only, y)
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
-        del options, aux_struct, tags
+        del aux_struct, tags
+        f0, _ = fn(y, args)
+        prev = (options or {}).get("factors")
+        if prev is None:
+            lu, piv = _factorise(self._jac(fn, y, args))
+            prev = Factors(
+                lu, piv, jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (self.n_bodies, 3, 3))
+            )
+        prev = jax.lax.stop_gradient(prev)
         return _NewtonState(
-            f=jnp.full(f_struct.shape, jnp.inf, f_struct.dtype),
+            f=f0,
+            factors=prev,
             step_size=jnp.array(1.0, f_struct.dtype),
             result=optx.RESULTS.successful,
             steps=jnp.array(0),
@@ -65,24 +156,26 @@ class DampedNewton(optx.AbstractRootFinder):
         def f_only(z):
             return fn(z, args)[0]
 
-        fx, aux = fn(y, args)
-        J = jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(f_only, y)
-        # LU with partial pivoting (what lineax.LU does), called directly: lineax compares the
-        # vector's and the operator's structures including their sharding, which differ inside
-        # jax.shard_map (the DOE's sharded batches). A singular J gives a non-finite step.
-        diff = newton_solve(J, fx)
+        fx = state.f
+        # The Newton step with the factors at hand: those of the last accepted point (in the
+        # coordinates of this solve, T = I) or, on the first step of a solve started from a
+        # previous solution, that solution's in its local coordinates (the tangent predictor).
+        diff = local_solve(state.factors, fx)
+        # A singular J gives a non-finite step.
         solved = jnp.all(jnp.isfinite(diff))
         diff = jnp.where(solved, diff, 0.0)
-        # Cap the step length (scaled units: 0.1 m, 0.1 rad, 10 kN): near a singular
-        # configuration the Newton step can be huge; the cap keeps iterates physical.
-        size = jnp.max(jnp.abs(diff))
+        # Cap the motion of the bodies (0.1 m, 0.1 rad): near a singular configuration the
+        # Newton step can be huge; the cap keeps iterates physical. Multipliers and driver
+        # forces are not capped: the residual is linear in them, and capping them in a
+        # heavily loaded axle (tens of kN in the joints) only slows Newton down.
+        size = jnp.max(jnp.abs(diff[: 6 * self.n_bodies]))
         diff = diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
         alphas = 0.5 ** jnp.arange(self.ladder + 1, dtype=y.dtype)
         cands = y[None, :] - alphas[:, None] * diff[None, :]
         fc = jax.vmap(f_only)(cands)
-        merit = jnp.sum(fc**2, axis=1)
+        merit = jnp.sum(self._merit_norm(fc) ** 2, axis=1)
         merit = jnp.where(jnp.isfinite(merit), merit, jnp.inf)
-        m0 = jnp.sum(fx**2)
+        m0 = jnp.sum(self._merit_norm(fx) ** 2)
         armijo = merit <= (1.0 - 2e-4 * alphas) * m0
         k = jnp.where(jnp.any(armijo), jnp.argmax(armijo), jnp.argmin(merit))
         new_y = cands[k]
@@ -94,13 +187,29 @@ class DampedNewton(optx.AbstractRootFinder):
             optx.RESULTS.promote(lx.RESULTS.singular),
         )
         new_y = jnp.where(finite, new_y, y)
-        new_state = _NewtonState(f=f_new, step_size=alphas[k], result=result, steps=state.steps + 1)
-        return new_y, new_state, aux
+        f_new = jnp.where(finite, f_new, fx)
+        # The Jacobian at the accepted point, factorised: the next step's, or (at the
+        # solution) the one the compliance matrix and the next operating point use.
+        # Fresh factors are in this solve's coordinates: T = I for the steps; the caller
+        # turns them into the local coordinates at the solution (:func:`solution_factors`).
+        lu, piv = _factorise(self._jac(fn, new_y, args))
+        factors = Factors(
+            lu, piv, jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), state.factors.T.shape)
+        )
+        new_state = _NewtonState(
+            f=f_new,
+            factors=jax.lax.stop_gradient(factors),
+            step_size=alphas[k],
+            result=result,
+            steps=state.steps + 1,
+        )
+        # The axle's residual has no auxiliary output (root_find's has_aux=False).
+        return new_y, new_state, None
 
     def terminate(self, fn, y, args, options, state, tags):
         del fn, y, args, options, tags
         failed = state.result != optx.RESULTS.successful
-        converged = self.norm(state.f) < self.atol
+        converged = self.norm(self._tol_norm(state.f)) < self.atol
         return failed | converged, state.result
 
     def postprocess(self, fn, y, aux, args, options, state, tags, result):

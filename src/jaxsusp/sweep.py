@@ -169,7 +169,7 @@ def case_record(case, digest: str) -> dict:
     }
 
 
-def run_case(model, case, out: Path | None, plots: bool):
+def run_case(model, case, out: Path | None, plots: bool, label: str = ""):
     """Run one load case (and its eq. 10/15 check); write its files. Returns (values, eq)."""
     import jaxsusp
     from jaxsusp import _loadcases as lc
@@ -197,7 +197,7 @@ def run_case(model, case, out: Path | None, plots: bool):
     _save_npy(out / f"{case.name}_compliance.npy", res.C)
     if plots:
         kind = panel_kind(case)
-        title = f"{model.meta('file')}: {case.name}"
+        title = f"{label}: {case.name}" if label else case.name
         plot_case(values, case.values, case.input_label, title, out / f"{case.name}.png", kind)
         if eq is not None:
             plot_eq10_15(eq, case.input_label, title, out / f"{case.name}_eq10_15.png")
@@ -271,7 +271,9 @@ def main(argv=None) -> int:
                 print(f"\n{case.name}: already in {out}, skipped (--resume)")
                 continue
         try:
-            values, eq = run_case(model, case, out, plots=not args.no_plots)
+            values, eq = run_case(
+                model, case, out, plots=not args.no_plots, label=Path(args.config).name
+            )
         except EquilibriumError as exc:
             print(f"error: {args.config}: {exc}", file=sys.stderr)
             return 2

@@ -333,7 +333,9 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         elements=tuple(b.elements),
         steering=steering,
         wheels=wheels,
-        info=(("template", spec.name), ("mode", mode), ("file", file)) + _vehicle(cfg),
+        # Static data: what changes the structure or the formulas, not where it came from (the
+        # config's file name would make same-structure models compile separately).
+        info=(("template", spec.name), ("mode", mode)) + _vehicle(cfg),
     )
 
 
