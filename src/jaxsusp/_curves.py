@@ -35,8 +35,9 @@ class Curve(eqx.Module):
         self.M = natural_spline_curvatures(self.x, self.y) if M is None else jnp.asarray(M)
 
     def scaled(self, s):
-        """The curve with its values times ``s`` (the curvatures scale with them)."""
-        return Curve(self.x, self.y * s, self.M * s)
+        """The curve with its values times ``s`` (curvatures recomputed from them, so the
+        curve equals one made from the scaled values, rounding included)."""
+        return Curve(self.x, self.y * s)
 
     def second_derivatives(self):
         """Knot curvatures of the natural spline (computed when the curve was made)."""
