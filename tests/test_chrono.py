@@ -9,7 +9,8 @@
   points, computed here in Chrono's ISO frame with jaxsusp's sign conventions.
 - Bushing variants: with every bushing rate scaled by 10, 100, 1000, 10^4 the +-50 mm sweep
   converges and at every step the compliance matrix approaches that of the same axle on
-  ideal joints, the error falling as 1 / rate.
+  ideal joints, the error falling as 1 / rate; scaled by 10^7 (7e14 N/m, beyond what float64
+  resolves next to the other rates) every step is refused at once, and the diagnosis says why.
 - ``load(json)`` and ``load(convert(json))`` build the same model; the CLI never overwrites.
 
 Sweeps of the same model structure share one compilation, so the files are grouped by
@@ -33,6 +34,7 @@ import jaxsusp
 from conftest import ROOT
 from jaxsusp import ChronoWarning, convert
 from jaxsusp._chrono import read_json, strip_json
+from jaxsusp._equilibrium import diagnose
 from jaxsusp._model import Bushing, CoilSpring, Stop
 
 DATA = ROOT / "data" / "chrono"
@@ -63,6 +65,7 @@ REFUSED = {
 }
 DOUBLE_WISHBONES = [f for f in SWEPT if "DoubleWishbone" in f and "bushings" not in f]
 SCALES = (1e1, 1e2, 1e3, 1e4)
+UNRESOLVABLE = 1e7  # bushing rates up to 7e14 N/m: beyond what float64 resolves
 
 
 def load(name, **kw):
@@ -105,7 +108,7 @@ def sweeps():
         if name in DOUBLE_WISHBONES:  # same structure as the linear-spring double wishbones
             out["unloaded", name] = jaxsusp.run(unloaded(models[name]), CASE)
         if name == "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json":
-            for s in SCALES:
+            for s in SCALES + (UNRESOLVABLE,):
                 out["scaled", s] = jaxsusp.run(scaled(models[name], s), CASE, throw=False)
     return out
 
@@ -187,6 +190,19 @@ def test_bushing_rigid_limit(sweeps):
     scale = np.array((1.0,) + SCALES)[:, None]
     np.testing.assert_allclose(errs * scale, np.broadcast_to(errs[0], errs.shape), rtol=0.2)
     assert np.all(errs[-1] < 1e-3)
+
+
+def test_unresolvable_rates_are_refused_and_named(sweeps):
+    """Rates above 2e13 N/m: the softer elements' stiffness would be lost in the stiff ones'
+    rounding. Every step fails at once (no Newton step) and the diagnosis names the rate."""
+    res = sweeps["scaled", UNRESOLVABLE]
+    assert not np.any(np.asarray(res.converged))
+    assert np.all(np.asarray(res.states.steps) == 0)
+    name = "hmmwv_suspension_HMMWV_DoubleWishboneFront_bushings.json"
+    model = scaled(load(name), UNRESOLVABLE)
+    state = jax.tree.map(lambda x: x[DESIGN], res.states)
+    msg = diagnose(model, state)
+    assert "7e+14 N/m, is more than float64 resolves" in msg and "2e+13 N/m" in msg, msg
 
 
 def test_json_and_converted_toml_build_the_same_model(tmp_path, capsys):

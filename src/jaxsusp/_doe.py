@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._config import ConfigError, Section
+from ._equilibrium import RESOLVABLE_RATE
 
 METHODS = ("sobol", "lhs", "random")
 FORMATS = ("csv", "parquet")
@@ -251,10 +252,15 @@ def _status(problem, out, i) -> str:
         bad = np.flatnonzero(~conv[k, : c.n])
         if bad.size:
             s = bad[0]
+            steps = int(out["newton_steps"][i][k, s])
+            why = (
+                f": a rate above {RESOLVABLE_RATE:.0e} N/m, more than float64 resolves"
+                if steps == 0
+                else ""
+            )
             return (
                 f"failed: load case '{c.name}' step {s + 1} of {c.n} did not converge "
-                f"(residual {out['residual'][i][k, s]:.3g} after "
-                f"{int(out['newton_steps'][i][k, s])} Newton steps)"
+                f"(residual {out['residual'][i][k, s]:.3g} after {steps} Newton steps{why})"
             )
     if not math.isfinite(float(out["f"][i])):
         return "failed: the objective is not finite"

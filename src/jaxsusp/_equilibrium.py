@@ -16,7 +16,8 @@ driver rows choose, by 0/1 weights held as data (so one compiled solver serves e
 case): wheel height (``z_wc - z_0``; with a tyre, the pad height ``z_wc - z_0 + F_up/k_t``)
 or vertical force; rack travel or steering-wheel angle. Convergence is ``max|w f| < 1e-12``:
 forces within 1e-7 N (or, with rates above 2e7 N/m, within what float64 resolves of the
-stiffest element's force, ``k_max * 5e-15 m``), joints and drivers within 1e-12 m. The line
+stiffest element's force, ``k_max * 5e-15 m``, at most 0.1 N: rates above 2e13 N/m do not
+converge), joints and drivers within 1e-12 m. The line
 search weighs the force rows by ``K0 / k_max`` so that a stiff axle's Newton steps are not
 rejected (:func:`_row_weights`).
 
@@ -312,6 +313,8 @@ def max_rate(model: Model):
 
 
 RESOLVED_MOTION = 5e-15  # m: what float64 resolves of a position (about 20 ulp at 1 m)
+LOOSEST_FORCE = 1e-6  # x F0 = 0.1 N: the force tolerance is never looser than this
+RESOLVABLE_RATE = LOOSEST_FORCE * F0 / RESOLVED_MOTION  # 2e13 N/m
 
 
 def _row_weights(model: Model):
@@ -323,14 +326,19 @@ def _row_weights(model: Model):
       bushing axle took 11 steps per point, and did not converge with its rates x10).
     - Convergence: forces to ``ATOL * F0`` (1e-7 N) as long as float64 resolves that; with
       rates above ``ATOL * F0 / RESOLVED_MOTION`` (2e7 N/m) to ``k_max * RESOLVED_MOTION``,
-      what float64 resolves of the forces of the stiffest element.
+      what float64 resolves of the forces of the stiffest element; but never looser than
+      0.1 N (``LOOSEST_FORCE * F0``). Rates above ``RESOLVABLE_RATE`` (2e13 N/m) are more
+      than float64 resolves next to the axle's other rates (the softer elements' stiffness
+      is lost in the stiff one's rounding): such a solve stops before its first Newton step
+      as not converged, and :func:`diagnose` says why.
     """
     nq = 6 * model.n_bodies
     n = nq + n_joint_eqs(model) + 3
     k = max_rate(model)
     merit = jnp.ones(n).at[:nq].set(K0 / k)
     floor = k * RESOLVED_MOTION / (ATOL * F0)
-    tol = jnp.ones(n).at[:nq].set(1.0 / jnp.maximum(floor, 1.0))
+    floor = jnp.clip(floor, 1.0, LOOSEST_FORCE / ATOL)
+    tol = jnp.ones(n).at[:nq].set(1.0 / floor)
     return merit, tol
 
 
@@ -361,6 +369,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
             jacobian=lambda f, y: sparse_jacobian(f, pattern)(y),
             weights=merit_w,
             tol_weights=tol_w,
+            refuse=max_rate(model) > RESOLVABLE_RATE,
         ),
         y0,
         args=(model, ref, drivers, loads),
@@ -514,4 +523,12 @@ def diagnose(model: Model, state: State) -> str:
         )
     f = jnp.abs(Q.reshape(-1, 6)).max(axis=1)
     b = int(jnp.argmax(f))
-    return f"largest force imbalance {float(f[b]):.3g} N on body '{model.body_names[b]}'"
+    msg = f"largest force imbalance {float(f[b]):.3g} N on body '{model.body_names[b]}'"
+    k = float(max_rate(model))
+    if k > RESOLVABLE_RATE:
+        msg += (
+            f"; the axle's largest rate, {k:.3g} N/m, is more than float64 resolves next to "
+            f"its other elements (rates up to {RESOLVABLE_RATE:.0e} N/m converge): use a "
+            "joint instead of so stiff a bushing"
+        )
+    return msg

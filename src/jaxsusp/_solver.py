@@ -106,6 +106,9 @@ class DampedNewton(optx.AbstractRootFinder):
     - `weights`: per-row weights of ``f`` in the line search's merit ``|w f|^2``.
     - `tol_weights`: per-row weights of ``f`` in the convergence test ``max|w f| < atol``.
       Neither changes the Newton step.
+    - `refuse`: a boolean; where true the solver stops before its first step (the problem
+      is known to be beyond what it resolves, e.g. rates float64 cannot hold together), so
+      that the failure is immediate and identical for every member of a batch.
 
     ``options={"factors": Factors}`` starts from the factors of a previous solution (in its
     local coordinates, which are the ones this solve starts in); otherwise the Jacobian at
@@ -121,6 +124,7 @@ class DampedNewton(optx.AbstractRootFinder):
     jacobian: Callable | None = None
     weights: Array | None = None
     tol_weights: Array | None = None
+    refuse: Array | None = None
 
     def _merit_norm(self, f):
         return f if self.weights is None else f * self.weights
@@ -210,6 +214,8 @@ class DampedNewton(optx.AbstractRootFinder):
         del fn, y, args, options, tags
         failed = state.result != optx.RESULTS.successful
         converged = self.norm(self._tol_norm(state.f)) < self.atol
+        if self.refuse is not None:
+            failed = failed | self.refuse
         return failed | converged, state.result
 
     def postprocess(self, fn, y, aux, args, options, state, tags, result):
