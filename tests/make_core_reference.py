@@ -2,7 +2,10 @@
 
 The stored file holds the results of the first solver core (the coordinates of every body
 plus joint multipliers, solved by Newton on the whole residual); ``tests/test_core_reference.py``
-compares the present core with it. Run from the repository root::
+compares the present core with it. It was written at commit cf7b194 (the first core); the
+shipped MacPherson has had an explicit bushing frame since (``x_point`` of ``lca_rear``), so
+rerunning this script now writes the present core's results, not the first core's. Run from
+the repository root::
 
     python tests/make_core_reference.py
 

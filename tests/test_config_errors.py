@@ -69,6 +69,32 @@ CASES = [
         ["[bump_stop]", "curve", "strictly increasing"],
     ),
     ("[arb]\nrate = 15000.0", "[arb]\nrate = 15000.0\nlength = 3", ["[arb]", "length"]),
+    # Bushing frames: x_axis / x_point (one of them, off the axis, a hardpoint of the corner).
+    (
+        "[bushings.lca_rear]\n",
+        '[bushings.lca_rear]\nx_axis = [0.0, 0.0, 1.0]\nx_point = "lca_outer"\n',
+        ["[bushings.lca_rear]", "x_point", "not both"],
+    ),
+    (
+        "[bushings.lca_rear]\n",
+        '[bushings.lca_rear]\nx_point = "lca_outr"\n',
+        ["[bushings.lca_rear]", "x_point", "unknown hardpoint 'lca_outr'", "lca_outer"],
+    ),
+    (
+        "[bushings.lca_rear]\n",
+        '[bushings.lca_rear]\nx_point = "lca_front"\n',
+        ["[bushings.lca_rear]", "x_point", "deg from the bushing's axis", "at least 10 deg"],
+    ),
+    (
+        "[bushings.lca_rear]\n",
+        "[bushings.lca_rear]\nx_axis = [0.0, 0.0, 0.0]\n",
+        ["[bushings.lca_rear]", "x_axis", "zero vector"],
+    ),
+    (
+        "stiffness = [1200.0, 1200.0, 400.0]",
+        "axis = [1.0, 0.0, 1.0]\nstiffness = [1200.0, 900.0, 400.0]",
+        ["[bushings.lca_rear]", "radial rates differ", "45.0 deg from vertical", "x_axis"],
+    ),
 ]
 
 

@@ -227,6 +227,19 @@ def _rate_path(v: Section, cfg: Section, model: Model, parts: list):
                 f"{path}: the bushing has {curve}, which replaces this rate; "
                 f"optimise curve = 'bushings.{parts[1]}.{curve}' (a scale factor) instead",
             )
+        if ax < 2:
+            frames = {
+                getattr(e, "frame", None)
+                for e in model.elements
+                if e.name.split(".", 1)[-1] == parts[1]
+            }
+            if "any" in frames:
+                raise v.error(
+                    "rate",
+                    f"{path} varies one radial rate of bushing {parts[1]!r}, whose axis is "
+                    "between the default frames for near-vertical and horizontal axes; give "
+                    "the bushing x_axis or x_point so that its radial axes are defined",
+                )
         unit = "N/mm" if parts[2] == "stiffness" else "N*mm/deg"
         return unit, float(b[parts[2]][ax]), ax
     key = tuple(parts)

@@ -206,12 +206,22 @@ class AbstractElement(eqx.Module):
 
 
 class Bushing(AbstractElement):
-    """6-DOF bushing between body ``i`` and body ``j`` at hardpoint ``key``.
+    """6-DOF bushing between body ``i`` (the arm) and body ``j`` (the chassis) at ``key``.
 
-    The bushing frame has its local z along ``axis`` and is fixed to body ``j``.
-    Deflections: translation of ``i`` relative to ``j`` and the relative rotation vector,
-    both in the bushing frame. Per axis either a linear rate or a tabulated curve (force in N
-    against deflection in m, or moment in N*m against rad).
+    The bushing frame is fixed to body ``j`` and is computed from the hardpoints wherever the
+    residual is evaluated (so a model moved in place and the same design rebuilt from its
+    file have the same frame): local z along ``axis``; local x the unit component of the
+    reference direction ``x_ref`` normal to z; local y = z x x. ``x_ref`` is an axis spec
+    (a fixed 3-vector, or a pair of point keys ``(from, to)``), see :func:`bushing_frame`.
+    Deflections: translation of the point ``key`` on ``i`` relative to the same point on
+    ``j``, and the rotation vector of ``R_j^T R_i``, both in the bushing frame. Per axis
+    either a linear rate or a tabulated curve (force in N against deflection in m, or moment
+    in N*m against rad); the restoring force is ``-rate * deflection``.
+
+    ``frame``: how ``x_ref`` was chosen (static, for messages): ``"given"`` (the config's
+    ``x_axis`` / ``x_point``), ``"vertical"`` / ``"rearward"`` (the defaults for a horizontal
+    or a near-vertical axis) or ``"any"`` (radially isotropic with its axis in the band where
+    neither default applies: the frame does not change the forces).
     """
 
     name: str = eqx.field(static=True)
@@ -219,13 +229,23 @@ class Bushing(AbstractElement):
     j: int = eqx.field(static=True)
     key: str = eqx.field(static=True)
     axis: tuple = eqx.field(static=True)
-    hint: int = eqx.field(static=True)
+    x_ref: tuple = eqx.field(static=True)
     k: Float[Array, "3"]  # N/m, local x, y, z
     kt: Float[Array, "3"]  # N*m/rad, about local x, y, z
     curves: tuple  # six entries, Curve or None (x, y, z, rx, ry, rz)
+    frame: str = eqx.field(static=True, default="given")
 
     def deflection(self, model, poses):
         return batch_deflection(Bushing, model, extended(model, poses), [self])[0]
+
+    def radially_isotropic(self) -> bool:
+        """Equal linear radial rates (x, y; conical rx, ry) and no radial curves: the forces
+        do not depend on the choice of the radial axes (evaluated at build time)."""
+        import numpy as np
+
+        k, kt = np.asarray(self.k), np.asarray(self.kt)
+        curves = [self.curves[a] for a in (0, 1, 3, 4)]
+        return bool(k[0] == k[1] and kt[0] == kt[1] and all(c is None for c in curves))
 
     def force(self, d):
         return batch_force(Bushing, [self], d[None])[0]
@@ -460,12 +480,14 @@ def _axes(model, specs):
     return jnp.stack([axis_of(model, a) for a in specs])
 
 
-def _frames(axes, hints):
-    e = jnp.eye(3)[jnp.asarray(hints)]
-    b1 = jnp.cross(axes, e)
+def bushing_frame(axes, refs):
+    """Bushing frames (n, 3, 3), columns local x, y, z: z along ``axes``; x the unit
+    component of ``refs`` normal to z; y = z x x. Continuous (and differentiable) in both
+    wherever ``refs`` is not parallel to ``axes``."""
+    b1 = refs - jnp.sum(refs * axes, axis=-1, keepdims=True) * axes
     b1 = b1 / jnp.linalg.norm(b1, axis=-1, keepdims=True)
     b2 = jnp.cross(axes, b1)
-    return jnp.stack([b1, b2, axes], axis=-1)  # (n, 3, 3), columns local x, y, z
+    return jnp.stack([b1, b2, axes], axis=-1)
 
 
 def batch_residual(kind, model: Model, ext, joints):
@@ -492,7 +514,9 @@ def batch_deflection(kind, model: Model, ext, elems):
         X = _points(model, [e.key for e in elems])
         I = [e.i for e in elems]
         J = [e.j for e in elems]
-        B = _frames(_axes(model, [e.axis for e in elems]), [e.hint for e in elems])
+        B = bushing_frame(
+            _axes(model, [e.axis for e in elems]), _axes(model, [e.x_ref for e in elems])
+        )
         Rj = R[jnp.asarray(J)]
         Ri = R[jnp.asarray(I)]
         d = _world_points(ext, I, X) - _world_points(ext, J, X)

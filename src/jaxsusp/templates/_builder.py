@@ -7,6 +7,7 @@ adds the rack and steering system and the optional anti-roll bar, and returns a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -33,6 +34,12 @@ from .._model import (
 
 MM = 1e-3
 RATE_T = 1e3  # N/mm -> N/m
+# Default radial axes of a bushing (Bushing): local x up for an axis at least HORIZONTAL_FROM
+# deg from vertical, rearward within VERTICAL_WITHIN deg; a given reference direction must
+# be at least MIN_REFERENCE_ANGLE deg from the axis.
+HORIZONTAL_FROM = 55.0
+VERTICAL_WITHIN = 35.0
+MIN_REFERENCE_ANGLE = 10.0
 RATE_R = 1e-3 / DEG  # N*mm/deg -> N*m/rad
 
 
@@ -161,19 +168,72 @@ class AxleBuilder:
                 curves.append(Curve(jnp.asarray(xs) * sx, jnp.asarray(ys) * sy))
             else:
                 curves.append(None)
-        h = least_aligned_axis(self._axis_vec(axis))
-        self.elements.append(
-            Bushing(
-                name=self.k(name),
-                i=body,
-                j=CHASSIS,
-                key=self.k(point),
-                axis=axis,
-                hint=h,
-                k=jnp.asarray(k),
-                kt=jnp.asarray(kt),
-                curves=tuple(curves),
-            )
+        bushing = Bushing(
+            name=self.k(name),
+            i=body,
+            j=CHASSIS,
+            key=self.k(point),
+            axis=axis,
+            x_ref=(0.0, 0.0, 1.0),
+            k=jnp.asarray(k),
+            kt=jnp.asarray(kt),
+            curves=tuple(curves),
+        )
+        x_ref, frame = self._radial_reference(b, name, point, axis, bushing.radially_isotropic())
+        self.elements.append(dataclasses.replace(bushing, x_ref=x_ref, frame=frame))
+
+    def _radial_reference(self, b: Section, name: str, point: str, axis, isotropic: bool):
+        """The bushing's radial reference direction and how it was chosen (see
+        :class:`jaxsusp._model.Bushing`): the config's ``x_axis`` (a direction, in the
+        config's frame, mirrored on the right) or ``x_point`` (a hardpoint the local x points
+        to); otherwise up (``+z``) for an axis more than 55 deg from vertical, rearward
+        (``+x``, Adams frame) for one within 35 deg of vertical. Between the two, radially
+        anisotropic rates need ``x_axis`` or ``x_point``."""
+        a = self._axis_vec(axis)
+        if b.has("x_axis") and b.has("x_point"):
+            raise b.error("x_point", "give x_axis or x_point, not both")
+        if b.has("x_axis") or b.has("x_point"):
+            if b.has("x_axis"):
+                key = "x_axis"
+                ref = self._frame_axis(b, "x_axis")
+                v = np.asarray(ref)
+            else:
+                key = "x_point"
+                target = b.string("x_point")
+                if not self.has_point(target):
+                    corner = sorted(k[2:] for k in self.points if k.startswith(self.side + "."))
+                    raise b.error(
+                        "x_point",
+                        f"unknown hardpoint {target!r}; the corner has {', '.join(corner)}",
+                    )
+                ref = (self.k(point), self.k(target))
+                v = self.points[ref[1]] - self.points[ref[0]]
+                if np.linalg.norm(v) == 0:
+                    raise b.error("x_point", f"is the bushing's own point {point!r}")
+                v = v / np.linalg.norm(v)
+            off = math.degrees(math.asin(min(1.0, float(np.linalg.norm(np.cross(a, v))))))
+            if off < MIN_REFERENCE_ANGLE:
+                raise b.error(
+                    key,
+                    f"is {off:.1f} deg from the bushing's axis (local z); the local x is its "
+                    f"component normal to the axis, so it must be at least "
+                    f"{MIN_REFERENCE_ANGLE:g} deg away",
+                )
+            return ref, "given"
+        tilt = math.degrees(math.acos(min(1.0, abs(float(a[2])))))  # from vertical
+        if tilt >= HORIZONTAL_FROM:
+            return (0.0, 0.0, 1.0), "vertical"
+        if tilt <= VERTICAL_WITHIN:
+            return (1.0, 0.0, 0.0), "rearward"
+        if isotropic:
+            return (0.0, 0.0, 1.0), "any"
+        raise b.error(
+            "stiffness",
+            f"radial rates differ (x and y of stiffness, torsional or curves) and the axis of "
+            f"bushing '{name}' is {tilt:.1f} deg from vertical, between the defaults for "
+            f"near-vertical (up to {VERTICAL_WITHIN:g} deg: local x rearward) and horizontal "
+            f"(from {HORIZONTAL_FROM:g} deg: local x up) axes; give x_axis = [x, y, z] (a "
+            'direction its local x points to) or x_point = "HARDPOINT"',
         )
 
     def _frame_axis(self, b: Section, key: str) -> tuple:
@@ -268,7 +328,7 @@ class AxleBuilder:
 
 def _check_bushing(b: Section):
     b.check_keys(
-        ("stiffness", "torsional", "axis", "spin_axis", "rigid")
+        ("stiffness", "torsional", "axis", "x_axis", "x_point", "spin_axis", "rigid")
         + tuple(f"curve_{a}" for a in ("x", "y", "z", "rx", "ry", "rz"))
     )
     if not b.boolean("rigid", False):
