@@ -182,6 +182,46 @@ def batches_only(out, one, model, n_steps, batches, log, name):
     out["peak_rss_mib"] = peak_rss_mib()
 
 
+# --------------------------------------------------------------------------- 1b. C alone
+
+
+def bench_compliance(name, model, n_steps, log) -> dict:
+    """``jaxsusp.compliance_matrix`` called on its own over the converged states of a sweep:
+    ``vmap`` over the states (compile apart from run), and state by state from Python; the
+    sweep's own time per operating point beside them (its C comes from the solver's factors,
+    so it is not a separate piece there)."""
+    wt, drivers, loads, base = travel_case(n_steps)
+
+    def sweep(pts):
+        return _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+
+    pts0 = dict(model.points)
+    compiled, *_ = compile_fn(sweep, pts0)
+    t_sweep, res = run_time(compiled, pts0)
+    states = res.states
+    vm, tr, co, _ = compile_fn(jax.vmap(compliance_matrix, in_axes=(None, 0)), model, states)
+    t_vm, C = run_time(vm, model, states)
+    one = jax.tree_util.tree_map(lambda x: x[n_steps // 2], states)
+    single, *_ = compile_fn(compliance_matrix, model, one)
+    t_one, _ = run_time(single, model, one)
+    err = float(jnp.max(jnp.abs(C - res.C)) / jnp.max(jnp.abs(res.C)))
+    out = {
+        "states": n_steps,
+        "vmap_ms_per_state": 1e3 * t_vm / n_steps,
+        "vmap_compile_s": tr + co,
+        "single_ms": 1e3 * t_one,
+        "sweep_ms_per_point": 1e3 * t_sweep / n_steps,
+        "max_rel_diff_to_sweep_C": err,
+    }
+    log(
+        f"  {name}: compliance_matrix alone: vmap over {n_steps} states "
+        f"{out['vmap_ms_per_state']:.2f} ms/state (compile {tr + co:.0f} s), one state "
+        f"{out['single_ms']:.2f} ms; the sweep {out['sweep_ms_per_point']:.2f} ms per operating "
+        f"point with its C (C alone vs the sweep's: {err:.0e})"
+    )
+    return out
+
+
 # --------------------------------------------------------------------------- 2. gradient
 
 
@@ -426,6 +466,8 @@ def main(argv=None) -> int:
         }
         log(f"{name}: {r['unknowns']} unknowns, Jacobian in {r['jacobian_colours']} directions")
         r["throughput"] = bench_throughput(name, model, steps, batches, log, single=not small)
+        if not small:
+            r["compliance"] = bench_compliance(name, model, steps, log)
         if not (small or a.no_gradient):
             r["gradient"] = bench_gradient(name, model, steps, 6, log)
         r["baseline"] = bench_baseline(
@@ -544,6 +586,21 @@ def markdown(results) -> str:
             f"| {_f(ra.get('single_sweep_over_scipy'), '.0f', '×')} "
             f"| {_f(ra.get('batched_over_api_loop'), '.1f', '×')} |"
         )
+    if any(r.get("compliance") for r in results["templates"].values()):
+        lines += [
+            "",
+            "| template | `vmap(compliance_matrix)` over a sweep's states | its compile "
+            "| one state at a time | the sweep, per operating point (C included) |",
+            "|---|---|---|---|---|",
+        ]
+        for name, r in results["templates"].items():
+            c = r.get("compliance")
+            if c:
+                lines.append(
+                    f"| {name} | {c['vmap_ms_per_state']:.2f} ms/state "
+                    f"| {c['vmap_compile_s']:.0f} s | {c['single_ms']:.2f} ms "
+                    f"| {c['sweep_ms_per_point']:.2f} ms |"
+                )
     if not any(r.get("gradient") for r in results["templates"].values()):
         return "\n".join(lines)
     lines += [

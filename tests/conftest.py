@@ -10,6 +10,10 @@ _want = 512 * 2**20 if _hard == resource.RLIM_INFINITY else min(_hard, 512 * 2**
 if _soft != resource.RLIM_INFINITY and _soft < _want:
     resource.setrlimit(resource.RLIMIT_STACK, (_want, _hard))
 
+# Intermittently a worker aborts inside XLA's compilation without a message; glibc writes its
+# heap-check messages to the terminal, not stderr, unless this is set (read when it reports).
+os.environ.setdefault("LIBC_FATAL_STDERR_", "1")
+
 # Four CPU devices, for the sharded DOE batches (tests/test_doe.py); everything else runs on
 # the first. Set before JAX starts a backend; the CLI subprocesses inherit it.
 _flag = "--xla_force_host_platform_device_count=4"
