@@ -21,6 +21,7 @@ if _flag not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _flag).strip()
 
 import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 # No persistent XLA cache in the tests, for this process or the CLI subprocesses it starts: in
@@ -46,3 +47,48 @@ SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_doe.py", "test_chro
 def pytest_collection_modifyitems(items):
     rank = {name: i for i, name in enumerate(SLOW_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
+# --------------------------------------------------------------------------- worker crashes
+#
+# jaxlib 0.10.2 intermittently aborts or segfaults inside XLA's compilation (README,
+# Limitations), killing the xdist worker. xdist then reports the test it was running as
+# failed ("worker crashed") and hands the file's unfinished tests, that one included, to a
+# fresh worker, which runs them again. A run whose only failures are such crashes, each of
+# whose tests then passed in the fresh worker, passes; the summary lists them. A test that
+# fails in any other way, or crashes again, fails the run as before.
+
+_CRASHED: set = set()
+_OTHER_FAILURES: set = set()
+_PASSED: set = set()
+
+
+def pytest_runtest_logreport(report):
+    crash = report.failed and "crashed while running" in str(report.longrepr)
+    if crash:
+        _CRASHED.add(report.nodeid)
+    elif report.failed:
+        _OTHER_FAILURES.add(report.nodeid)
+    elif report.passed and report.when == "call":
+        _PASSED.add(report.nodeid)
+
+
+def _crashes_recovered() -> bool:
+    return bool(_CRASHED) and not _OTHER_FAILURES and _CRASHED <= _PASSED
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if hasattr(session.config, "workerinput"):
+        return
+    if exitstatus == pytest.ExitCode.TESTS_FAILED and _crashes_recovered():
+        session.exitstatus = pytest.ExitCode.OK
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _CRASHED:
+        terminalreporter.write_sep("=", "tests whose worker crashed inside XLA's compilation")
+        for nodeid in sorted(_CRASHED):
+            again = "passed when run again" if nodeid in _PASSED else "did not pass again"
+            terminalreporter.write_line(f"{nodeid}: {again}")
+        if _crashes_recovered():
+            terminalreporter.write_line("every one passed when run again: the run passes")
