@@ -1,3 +1,4 @@
+import gc
 import os
 import resource
 from pathlib import Path
@@ -47,6 +48,35 @@ SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_doe.py", "test_chro
 def pytest_collection_modifyitems(items):
     rank = {name: i for i, name in enumerate(SLOW_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
+# --------------------------------------------------------------------------- compiled code
+#
+# Every executable XLA:CPU compiles holds its code in memory mappings of its own (a sweep of
+# the double wishbone about 3,000), released only when the executable is dropped. Linux caps a
+# process at vm.max_map_count mappings (65,530 by default); past that, mmap fails inside the
+# next compilation and the process aborts. A test worker compiling for half an hour reaches it
+# (measured: about 3,500 more mappings a minute per worker), which was the intermittent crash
+# inside XLA's compilation. After each test, past MAX_MAPPINGS the compiled functions are
+# dropped (jax.clear_caches): later tests compile again what they need.
+
+MAX_MAPPINGS = 20_000
+
+
+def _mappings() -> int:
+    try:
+        with open("/proc/self/maps") as f:
+            return sum(1 for _ in f)
+    except OSError:  # not Linux
+        return 0
+
+
+@pytest.fixture(autouse=True)
+def _release_compiled_code():
+    yield
+    if _mappings() > MAX_MAPPINGS:
+        jax.clear_caches()
+        gc.collect()
 
 
 # --------------------------------------------------------------------------- worker crashes
