@@ -6,6 +6,7 @@ and for an ISO-frame config, with tied, split and log-scaled variables.
 """
 
 import tomllib
+from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -256,3 +257,23 @@ def test_shipped_default_config_has_an_optimize_section():
     assert len(problem.targets) >= 5
     assert {t.case for t in problem.targets} >= {"opt_travel", "opt_braking"}
     assert read_toml(CONFIGS / "multilink_front.toml").data["template"] == "multilink_5"
+
+
+def test_default_output_folders_never_overwrite(tmp_path, monkeypatch, capsys):
+    """Without --out, a rerun writes to optimize/<name>-2, -3, ... and --resume continues the
+    last one that holds results (the README's first command can be run again)."""
+    from jaxsusp.optimize import _default_out
+
+    monkeypatch.chdir(tmp_path)
+    base = Path("optimize") / "axle"
+    assert _default_out("configs/axle.toml", False) == base
+    assert _default_out("configs/axle.toml", True) == base
+    base.mkdir(parents=True)
+    assert _default_out("configs/axle.toml", False) == base  # empty: not a run yet
+    (base / "summary.md").write_text("x")
+    assert _default_out("configs/axle.toml", False) == Path("optimize/axle-2")
+    assert "optimize/axle holds an earlier run" in capsys.readouterr().out
+    Path("optimize/axle-2").mkdir()
+    (Path("optimize/axle-2") / "history.csv").write_text("x")
+    assert _default_out("configs/axle.toml", False) == Path("optimize/axle-3")
+    assert _default_out("configs/axle.toml", True) == Path("optimize/axle-2")

@@ -38,7 +38,12 @@ def _parser():
         "target windows of characteristic values (the config's [optimize] section).",
     )
     p.add_argument("config", help="axle config (TOML) with an [optimize] section")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default optimize/<name>)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default optimize/<name>, or <name>-2, -3, ... after earlier runs)",
+    )
     p.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     p.add_argument("--iterations", type=int, default=None, help="override [optimize] iterations")
     p.add_argument("--method", choices=("lbfgs", "adam"), default=None, help="override method")
@@ -240,6 +245,25 @@ def write_outputs(args, out: Path, problem, design, state, plots: bool) -> bool:
     return all_met
 
 
+def _holds_results(path: Path) -> bool:
+    return path.is_dir() and any(path.iterdir())
+
+
+def _default_out(config, resume: bool) -> Path:
+    """``optimize/<name>``, or, when that holds an earlier run, ``optimize/<name>-2``, ``-3``,
+    ...: the first after the last that holds results (so that rerunning a command never
+    overwrites nor refuses). With ``--resume``: the last that holds results."""
+    base = Path("optimize") / Path(config).stem
+    series = [base] + [base.with_name(f"{base.name}-{k}") for k in range(2, 10_000)]
+    last = max((i for i, p in enumerate(series) if _holds_results(p)), default=-1)
+    if resume:
+        return series[max(last, 0)]
+    out = series[last + 1]
+    if last >= 0:
+        print(f"{series[last]} holds an earlier run; this one writes to {out}/", flush=True)
+    return out
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from jaxsusp._cache import enable
@@ -262,7 +286,7 @@ def main(argv=None) -> int:
     except jaxsusp.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = args.out if args.out is not None else Path("optimize") / Path(args.config).stem
+    out = args.out if args.out is not None else _default_out(args.config, args.resume)
     ckpt = out / "checkpoint.pkl"
     if args.resume and not ckpt.is_file():
         print(f"error: {out}: no checkpoint.pkl to resume from", file=sys.stderr)
