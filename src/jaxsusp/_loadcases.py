@@ -384,8 +384,10 @@ def _sweep_cases(
         jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x), rows, axis=0), base_loads),
     )
     start = _design_state(model)
-    # Every case starts at design; its first row is ramp 1 at fraction 0, the same for all
-    # but the steering driver's mode, which does not enter the released tangent.
+    # Every case starts at design from the factors of the first case's first row (ramp 1 at
+    # fraction 0). They only seed a case's first Newton step: a case whose driver modes or
+    # loads differ gets a less exact first step, not another solution; and C reads only the
+    # released tangent, which the driver rows bordering it do not change.
     fac0 = _first_factors(
         model,
         jax.tree_util.tree_map(lambda x: x[0], drivers),
