@@ -6,9 +6,10 @@ about the global axes, forces in N, moments in N*m: ``C[i, j]`` is the displacem
 ``i`` per unit load at DOF ``j``.
 
 ``C`` is the tangent of the equilibrium: the Jacobian ``A`` of the residual with the drivers
-released (jack and tyre forces held as dead loads, the steering wheel held at its angle) is
-taken with ``jax.jacfwd`` at the converged state, and ``C = -E^T A^{-1} E / F0`` where ``E``
-picks the generalized-force rows of the wheel carriers and the rack.
+released (jack and tyre forces held as dead loads, the steering wheel held at its angle) at
+the converged state (assembled from the elements' closed-form blocks,
+:mod:`jaxsusp._assembly`), and ``C = -E^T A^{-1} E / F0`` where ``E`` picks the
+generalized-force rows of the wheel carriers and the rack.
 """
 
 import equinox as eqx
@@ -17,11 +18,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._equilibrium import F0, K0, State, local_jacobian, residual_released
+from ._equilibrium import F0, State, local_jacobian
 from ._linalg import solve, with_model_linalg
 from ._model import Model
 from ._solver import Factors, local_solve
-from ._sparse import residual_pattern, sparse_jacobian
 
 
 def _dof_rows(model: Model):
@@ -32,11 +32,11 @@ def _dof_rows(model: Model):
 
 
 def tangent(model: Model, state: State) -> Float[Array, "n n"]:
-    """Jacobian of the released residual at the state (scaled units)."""
-    nq = 6 * model.n_bodies
-    y0 = jnp.concatenate([jnp.zeros(nq), state.lam / K0])
-    f = lambda y: residual_released(model, state, y)  # noqa: E731
-    return sparse_jacobian(f, residual_pattern(model, drivers=False))(y0)
+    """Jacobian of the released residual at the state (scaled units): the leading block of
+    the solver's Jacobian in the local coordinates there (rows and columns of the bodies and
+    joints; the driver unknowns are what the released residual holds fixed)."""
+    m = 6 * model.n_bodies + state.lam.shape[0]
+    return local_jacobian(model, state)[:m, :m]
 
 
 @eqx.filter_jit

@@ -26,7 +26,9 @@ After each solve the increments are folded into the poses (``State.poses``); the
 Jacobian at the solution (``_solver.Factors``): a sweep forms the compliance matrix from them
 (:func:`jaxsusp._compliance.compliance_from_factors`) and starts the next point's Newton
 iteration with them (the tangent predictor), so each operating point costs one Jacobian and
-one factorisation per Newton step and nothing more.
+one factorisation per Newton step and nothing more. That Jacobian is assembled from the
+elements' and joints' closed-form blocks in the local coordinates at the iterate
+(:mod:`jaxsusp._assembly`, :func:`solve_jacobian`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
+from . import _assembly as assembly
 from ._linalg import factor, with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
@@ -55,7 +58,6 @@ from ._model import (
 )
 from ._rotation import exp_so3, left_jacobian
 from ._solver import DampedNewton, Factors, solution_factors
-from ._sparse import residual_pattern, sparse_jacobian
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
@@ -346,9 +348,19 @@ def local_jacobian(model: Model, state: State):
     """The solver's Jacobian (rows and columns of ``_residual_solve``) in the local
     coordinates at ``state`` (increments from its poses, multipliers, driver unknowns)."""
     y0 = _initial_guess(model, state)
-    pattern = residual_pattern(model)
-    f = lambda y: _residual_solve(y, (model, state.poses, state.drivers, state.loads))  # noqa: E731
-    return sparse_jacobian(f, pattern)(y0)
+    return assembly.local(model, state.poses, state.drivers, state.loads)(y0[6 * model.n_bodies :])
+
+
+def solve_jacobian(model: Model, ref: Poses, drivers: Drivers, loads: Loads):
+    """``J(y)`` for the Newton steps: the Jacobian in the local coordinates at the iterate's
+    poses, assembled from closed-form blocks (:func:`jaxsusp._assembly.local`); the solver
+    turns it into the solve's coordinates (``DampedNewton(local=True)``)."""
+    nq = 6 * model.n_bodies
+
+    def jac(y):
+        return assembly.local(model, compose(ref, y[:nq]), drivers, loads)(y[nq:])
+
+    return jac
 
 
 @eqx.filter_jit
@@ -359,17 +371,26 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
     tangent predictor along a continuation), or ``None``."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)
-    pattern = residual_pattern(model)
+    import os  # noqa
+
+    if os.environ.get("JX_JAC") == "sparse":
+        from ._sparse import residual_pattern, sparse_jacobian
+
+        fjac = lambda y: _residual_solve(y, (model, ref, drivers, loads))  # noqa: E731
+        jac = sparse_jacobian(fjac, residual_pattern(model))
+    else:
+        jac = solve_jacobian(model, ref, drivers, loads)
     merit_w, tol_w = _row_weights(model)
     sol = optx.root_find(
         _residual_solve,
         DampedNewton(
             n_bodies=model.n_bodies,
             atol=ATOL,
-            jacobian=lambda f, y: sparse_jacobian(f, pattern)(y),
+            jacobian=lambda f, y: jac(y),
             weights=merit_w,
             tol_weights=tol_w,
             refuse=max_rate(model) > RESOLVABLE_RATE,
+            local=True,
         ),
         y0,
         args=(model, ref, drivers, loads),
@@ -402,8 +423,8 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
 def start_factors(model: Model, drivers: Drivers, loads: Loads) -> Factors:
     """Factors of the solver's Jacobian at the design configuration (a sweep's first start)."""
     y0 = _initial_guess(model, None)
-    f = lambda y: _residual_solve(y, (model, model.design_poses(), drivers, loads))  # noqa: E731
-    lu, piv = factor(sparse_jacobian(f, residual_pattern(model))(y0))
+    J = assembly.local(model, model.design_poses(), drivers, loads)(y0[6 * model.n_bodies :])
+    lu, piv = factor(J)
     eye = jnp.broadcast_to(jnp.eye(3, dtype=lu.dtype), (model.n_bodies, 3, 3))
     return jax.lax.stop_gradient(Factors(lu, piv, eye))
 

@@ -490,30 +490,37 @@ def bushing_frame(axes, refs):
     return jnp.stack([b1, b2, axes], axis=-1)
 
 
-def batch_residual(kind, model: Model, ext, joints):
+def _pair(items, bodies):
+    """Body indices into ``ext`` of the two ends of each item: its own ``i`` and ``j``, or
+    ``bodies`` (two index arrays) where ``ext`` holds the items' bodies in another order
+    (the assembled Jacobian's per-item poses, :mod:`jaxsusp._assembly`)."""
+    if bodies is None:
+        return [it.i for it in items], [it.j for it in items]
+    return bodies
+
+
+def batch_residual(kind, model: Model, ext, joints, bodies=None):
     """Stacked residuals of joints of one kind (same order as ``joints``)."""
+    I, J = _pair(joints, bodies)
     if kind is Spherical:
         X = _points(model, [j.key for j in joints])
-        xi = _world_points(ext, [j.i for j in joints], X)
-        xj = _world_points(ext, [j.j for j in joints], X)
+        xi = _world_points(ext, I, X)
+        xj = _world_points(ext, J, X)
         return (xi - xj).reshape(-1)
     if kind is Distance:
         Xi = _points(model, [j.key_i for j in joints])
         Xj = _points(model, [j.key_j for j in joints])
         L0 = jnp.linalg.norm(Xi - Xj, axis=-1)
-        d = _world_points(ext, [j.i for j in joints], Xi) - _world_points(
-            ext, [j.j for j in joints], Xj
-        )
+        d = _world_points(ext, I, Xi) - _world_points(ext, J, Xj)
         return (jnp.sum(d * d, axis=-1) - L0**2) / (2.0 * L0)
     raise TypeError(kind)
 
 
-def batch_deflection(kind, model: Model, ext, elems):
+def batch_deflection(kind, model: Model, ext, elems, bodies=None):
     if kind is Bushing:
         p, R, _ = ext
         X = _points(model, [e.key for e in elems])
-        I = [e.i for e in elems]
-        J = [e.j for e in elems]
+        I, J = _pair(elems, bodies)
         B = bushing_frame(
             _axes(model, [e.axis for e in elems]), _axes(model, [e.x_ref for e in elems])
         )

@@ -62,6 +62,19 @@ def left_jacobian(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
     return jnp.eye(3) + b * k + c * (k @ k)
 
 
+def left_jacobian_inverse(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """``J_l(theta)^-1 = I - K/2 + (1/t^2 - (1 + cos t) / (2 t sin t)) K^2``, ``K = [theta]x``
+    (valid below ``t = pi``)."""
+    t2 = jnp.dot(theta, theta)
+    s2 = _safe_t2(t2)
+    t = jnp.sqrt(s2)
+    big = 1.0 / s2 - (1.0 + jnp.cos(t)) / (2.0 * t * jnp.sin(t))
+    small = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    d = jnp.where(t2 < _SMALL2, small, big)
+    k = skew(theta)
+    return jnp.eye(3) - 0.5 * k + d * (k @ k)
+
+
 def log_so3(R: Float[Array, "3 3"]) -> Float[Array, "3"]:
     """Rotation vector of ``R`` (rad); valid for rotation angles below pi/2.
 

@@ -18,10 +18,10 @@ columns ``d(local) = T d(theta)``, rows of the rotational forces ``Q = T^T Q_loc
 ``J_local^-1 = T J^-1 T^T`` (up to terms proportional to the residual, zero at the solution).
 ``Factors.T`` holds the ``T`` of each body; :func:`local_solve` applies ``J_local^-1``.
 
-The line search tries a fixed ladder of step lengths at once (``vmap``), so the control
-flow is identical for every member of a batch. It accepts the longest step that satisfies
-Armijo's condition on ``|f|^2`` and otherwise the one with the smallest ``|f|``; the
-Newton step itself is capped in length first. The merit weighs the rows (the axle weighs
+The line search halves the step until Armijo's condition on ``|f|^2`` holds, one residual
+per trial (near a solution, one residual per step), at most ``ladder`` times; it accepts the
+first step that satisfies it (the longest) and otherwise the one with the smallest ``|f|``;
+the Newton step itself is capped in length first. The merit weighs the rows (the axle weighs
 its force rows by its stiffness level, so that a force residual counts as the motion it
 causes). Termination is on the residual itself: ``max|w f| < atol`` with ``f`` in the
 solver's scaled units and weights ``w`` of their own (the axle's loosen the force rows only
@@ -39,7 +39,7 @@ import optimistix as optx
 from jaxtyping import Array, Float, Int
 
 from ._linalg import factor, factor_solve
-from ._rotation import left_jacobian
+from ._rotation import left_jacobian, left_jacobian_inverse
 
 
 class Factors(eqx.Module):
@@ -71,8 +71,9 @@ def local_solve(factors: Factors, r):
 
 def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
     """The last step's factors in the local coordinates at the solution ``y``:
-    ``T = J_l(theta) T_step`` (``T_step`` is I for factors formed in this solve, and a
-    previous solution's ``T`` when the solve took no step, where ``theta = 0``)."""
+    ``T = J_l(theta) T_step`` (``T_step`` is I for factors of ``f``'s Jacobian formed in this
+    solve, ``J_l(theta)^-1`` for local ones, and a previous solution's ``T`` when the solve
+    took no step, where ``theta = 0``)."""
     theta = jax.lax.stop_gradient(y[: 6 * n_bodies]).reshape(n_bodies, 6)[:, 3:]
     T = jax.vmap(left_jacobian)(theta) @ factors.T
     return Factors(factors.lu, factors.piv, T)
@@ -106,6 +107,11 @@ class DampedNewton(optx.AbstractRootFinder):
     - `weights`: per-row weights of ``f`` in the line search's merit ``|w f|^2``.
     - `tol_weights`: per-row weights of ``f`` in the convergence test ``max|w f| < atol``.
       Neither changes the Newton step.
+    - `local`: `jacobian` gives the Jacobian in the local coordinates at ``y`` (rotation
+      increments from the poses there), ``J_local``, not that of ``f``: the factors then
+      carry ``T = J_l(theta)^-1`` of every body, so that :func:`local_solve` applies
+      ``T J_local^-1 T^T``, the inverse of ``f``'s Jacobian up to terms proportional to
+      ``f`` (exact at a solution; Newton keeps its convergence).
     - `refuse`: a boolean; where true the solver stops before its first step (the problem
       is known to be beyond what it resolves, e.g. rates float64 cannot hold together), so
       that the failure is immediate and identical for every member of a batch.
@@ -125,6 +131,17 @@ class DampedNewton(optx.AbstractRootFinder):
     weights: Array | None = None
     tol_weights: Array | None = None
     refuse: Array | None = None
+    local: bool = eqx.field(static=True, default=False)
+
+    def _factors(self, fn, y, args):
+        lu, piv = _factorise(self._jac(fn, y, args))
+        nb = self.n_bodies
+        if self.local:
+            theta = y[: 6 * nb].reshape(nb, 6)[:, 3:]
+            T = jax.vmap(left_jacobian_inverse)(theta)
+        else:
+            T = jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (nb, 3, 3))
+        return jax.lax.stop_gradient(Factors(lu, piv, T))
 
     def _merit_norm(self, f):
         return f if self.weights is None else f * self.weights
@@ -140,12 +157,7 @@ class DampedNewton(optx.AbstractRootFinder):
         del aux_struct, tags
         f0, _ = fn(y, args)
         prev = (options or {}).get("factors")
-        if prev is None:
-            lu, piv = _factorise(self._jac(fn, y, args))
-            prev = Factors(
-                lu, piv, jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (self.n_bodies, 3, 3))
-            )
-        prev = jax.lax.stop_gradient(prev)
+        prev = self._factors(fn, y, args) if prev is None else jax.lax.stop_gradient(prev)
         return _NewtonState(
             f=f0,
             factors=prev,
@@ -174,16 +186,35 @@ class DampedNewton(optx.AbstractRootFinder):
         # heavily loaded axle (tens of kN in the joints) only slows Newton down.
         size = jnp.max(jnp.abs(diff[: 6 * self.n_bodies]))
         diff = diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
-        alphas = 0.5 ** jnp.arange(self.ladder + 1, dtype=y.dtype)
-        cands = y[None, :] - alphas[:, None] * diff[None, :]
-        fc = jax.vmap(f_only)(cands)
-        merit = jnp.sum(self._merit_norm(fc) ** 2, axis=1)
-        merit = jnp.where(jnp.isfinite(merit), merit, jnp.inf)
+        # Halve the step until Armijo's condition holds (at most `ladder` times), evaluating
+        # one candidate at a time: near a solution the full step is taken after one residual
+        # (under vmap the loop runs until every member has its step). Accept the first that
+        # satisfies it, the longest; if none does, the one with the smallest merit.
         m0 = jnp.sum(self._merit_norm(fx) ** 2)
-        armijo = merit <= (1.0 - 2e-4 * alphas) * m0
-        k = jnp.where(jnp.any(armijo), jnp.argmax(armijo), jnp.argmin(merit))
-        new_y = cands[k]
-        f_new = fc[k]
+
+        def trial(alpha):
+            yc = y - alpha * diff
+            fc = f_only(yc)
+            merit = jnp.sum(self._merit_norm(fc) ** 2)
+            merit = jnp.where(jnp.isfinite(merit), merit, jnp.inf)
+            return yc, fc, merit, merit <= (1.0 - 2e-4 * alpha) * m0
+
+        def searching(c):
+            k, ok = c[0], c[1]
+            return (~ok) & (k <= self.ladder)
+
+        def halve(c):
+            k, _, alpha, best = c
+            yc, fc, merit, ok = trial(alpha)
+            better = ok | (merit < best[2]) | (k == 0)
+            best = jax.tree_util.tree_map(
+                lambda new, old: jnp.where(better, new, old), (yc, fc, merit, alpha), best
+            )
+            return k + 1, ok, 0.5 * alpha, best
+
+        one = jnp.array(1.0, y.dtype)
+        init = (jnp.array(0), jnp.array(False), one, (y, fx, jnp.array(jnp.inf, y.dtype), one))
+        _, _, _, (new_y, f_new, _, step) = jax.lax.while_loop(searching, halve, init)
         finite = jnp.all(jnp.isfinite(new_y)) & jnp.all(jnp.isfinite(f_new))
         result = optx.RESULTS.where(
             solved,
@@ -194,16 +225,13 @@ class DampedNewton(optx.AbstractRootFinder):
         f_new = jnp.where(finite, f_new, fx)
         # The Jacobian at the accepted point, factorised: the next step's, or (at the
         # solution) the one the compliance matrix and the next operating point use.
-        # Fresh factors are in this solve's coordinates: T = I for the steps; the caller
-        # turns them into the local coordinates at the solution (:func:`solution_factors`).
-        lu, piv = _factorise(self._jac(fn, new_y, args))
-        factors = Factors(
-            lu, piv, jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), state.factors.T.shape)
-        )
+        # Fresh factors are in this solve's coordinates (T = I, or J_l^-1 with `local`); the
+        # caller turns them into the local coordinates at the solution
+        # (:func:`solution_factors`).
         new_state = _NewtonState(
             f=f_new,
-            factors=jax.lax.stop_gradient(factors),
-            step_size=alphas[k],
+            factors=self._factors(fn, new_y, args),
+            step_size=step,
             result=result,
             steps=state.steps + 1,
         )

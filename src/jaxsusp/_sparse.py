@@ -12,6 +12,10 @@ The pattern is read off the topology (which bodies each element and joint joins,
 kind of joint it is), not off the force laws or a numerical probe, so an element that
 happens to be inactive at one point (a bump stop out of contact) still has its entries.
 ``tests/test_sparse.py`` checks it against ``jax.jacfwd``.
+
+The solver no longer uses it: its Jacobian is assembled from per-element closed-form blocks
+(:mod:`jaxsusp._assembly`), about 3x cheaper batched and 7x fewer floating-point operations.
+It stays as the independent second method the tests and benchmarks compare with.
 """
 
 from __future__ import annotations

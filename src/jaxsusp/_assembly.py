@@ -1,0 +1,506 @@
+"""The solver's Jacobian assembled from per-element blocks.
+
+Every joint, element, the rack and each wheel contributes to the residual of
+:func:`jaxsusp._equilibrium._residual_solve` through a few unknowns only: the increments of
+the one or two bodies it joins, its own multipliers, a wheel's vertical force, the held
+steering-wheel angle. Each such *piece* is a small function from those local unknowns to its
+rows, and its Jacobian block (a bushing's 12 x 12 over its two bodies, a ball joint's
+15 x 15 with its three multipliers) is taken by forward mode over its own unknowns. Pieces of
+one kind are evaluated together as arrays: one ``jax.linearize`` of the whole group and one
+probe per local unknown (12 for a bushing) give every block of the group at once, since an
+item's rows depend on its own unknowns only. The blocks are scattered into the global
+matrix at indices fixed by the topology.
+
+So a Newton step probes each piece with as many directions as it has unknowns (at most 15),
+instead of probing the whole residual with one direction per colour of the global pattern
+(28 for the five-link axle), and nothing of size (batch x directions x whole axle) is formed.
+
+The pieces add up to the residual: :func:`assembled` returns both, and
+``tests/test_assembly.py`` checks them against ``_residual_solve`` and ``jax.jacfwd`` of it.
+Elements and joints of the batched kinds (:data:`jaxsusp._model.BATCHED_ELEMENTS`,
+:data:`~jaxsusp._model.BATCHED_JOINTS`) form one group per kind; any other (a coil spring, a
+stop, the anti-roll bar, an inline or orientation joint, a custom kind) is a group of one,
+evaluated through its own ``deflection`` and ``force`` (or ``residual``) on the bodies it
+joins, so a new element type needs no code here.
+
+The chassis is fixed: an item's end on the chassis reads an unknown that is always zero (the
+padding entry of the unknowns) and writes to a row that is dropped.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._model import (
+    BATCHED_ELEMENTS,
+    BATCHED_JOINTS,
+    CHASSIS,
+    Bushing,
+    CoilSpring,
+    Distance,
+    Poses,
+    Spherical,
+    Stop,
+    TorsionBar,
+    _design_length,
+    axis_of,
+    batch_deflection,
+    batch_force,
+    batch_residual,
+    bushing_frame,
+    grouped,
+)
+from ._rotation import exp_so3, left_jacobian, log_so3
+
+LINE_ELEMENTS = (CoilSpring, Stop)
+
+
+class Group(NamedTuple):
+    """Items of one kind: ``fn(Y) -> F`` with ``Y`` (items, c) their local unknowns, read
+    from the unknowns at ``cols``, and ``F`` (items, r) their contributions to the rows at
+    ``rows`` (indices into the padded unknowns and rows). ``block(Y) -> (F, dF/dY)``, where
+    given, is the same in closed form, valid where the pose increments in ``Y`` are zero
+    (the local coordinates at the poses, :func:`local`)."""
+
+    cols: np.ndarray
+    rows: np.ndarray
+    fn: Callable
+    block: Callable | None = None
+
+
+def _skew(v):
+    """``[v]x`` of each vector in ``v`` (..., 3)."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    o = jnp.zeros_like(x)
+    return jnp.stack(
+        [jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2
+    )
+
+
+def _hess(a, r):
+    """Hessian in ``delta`` of ``a . exp(delta) r`` at ``delta = 0``:
+    ``(a r^T + r a^T) / 2 - (a . r) I`` (from the second-order term ``delta x (delta x r) / 2``)."""
+    ar = jnp.sum(a * r, axis=-1)[..., None, None]
+    outer = a[..., :, None] * r[..., None, :]
+    return 0.5 * (outer + jnp.swapaxes(outer, -1, -2)) - ar * jnp.eye(3)
+
+
+def _point_jacobian(r_i, r_j):
+    """``d(x_i - x_j)/d(dp_i, delta_i, dp_j, delta_j)`` (items, 3, 12) at zero increments,
+    ``x = p + exp(delta) r`` for the levers ``r_i``, ``r_j`` (world)."""
+    eye = jnp.broadcast_to(jnp.eye(3), r_i.shape + (3,))
+    return jnp.concatenate([eye, -_skew(r_i), -eye, _skew(r_j)], axis=-1)
+
+
+def _rotation_hessians(a_i, r_i, a_j, r_j, size):
+    """(items, size, size) zeros but for ``_hess(a_i, r_i)`` on ``delta_i`` (columns 3:6)
+    and ``-_hess(a_j, r_j)`` on ``delta_j`` (9:12): the Hessian of ``a_i . x_i - a_j . x_j``."""
+    H = jnp.zeros(r_i.shape[:1] + (size, size))
+    H = H.at[:, 3:6, 3:6].set(_hess(a_i, r_i))
+    return H.at[:, 9:12, 9:12].add(-_hess(a_j, r_j))
+
+
+def _bodies(item, nb: int) -> tuple:
+    """The bodies an item joins, chassis included as ``CHASSIS``; all bodies for a kind that
+    does not say (a custom element: its blocks are then dense rather than wrong)."""
+    if isinstance(item, TorsionBar):
+        return (item.left, item.right)
+    if isinstance(getattr(item, "i", None), int) and isinstance(getattr(item, "j", None), int):
+        return (item.i, item.j)
+    return tuple(range(nb))
+
+
+def layout(model):
+    """Offsets of the solver's unknowns and rows: (nq, nj, joint order, first equation of
+    each joint in that order)."""
+    nb = model.n_bodies
+    nq = 6 * nb
+    jgroups, jrest = grouped(model.joints, BATCHED_JOINTS)
+    order = [j for _, js in jgroups for j in js] + jrest
+    first, k = {}, nq
+    for j in order:
+        first[id(j)] = k
+        k += j.size()
+    return nq, k - nq, jgroups, jrest, first
+
+
+def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
+    """``fn(y) -> (f, J)``: the solver's residual ``_residual_solve(y, (model, ref, drivers,
+    loads))`` and its Jacobian, assembled from the pieces' blocks. With `closed_form`, the
+    kinds that have one use their closed-form block: valid only for ``y`` with zero pose
+    increments (the local coordinates at ``ref``)."""
+    groups, n, m = _groups(model, ref, drivers, loads)
+
+    # One scatter for all blocks: their entries' rows and columns, fixed by the topology.
+    rows = np.concatenate(
+        [
+            np.broadcast_to(g.rows[:, :, None], g.rows.shape + g.cols.shape[1:]).ravel()
+            for g in groups
+        ]
+    )
+    cols = np.concatenate(
+        [
+            np.broadcast_to(g.cols[:, None, :], g.rows.shape + g.cols.shape[1:]).ravel()
+            for g in groups
+        ]
+    )
+    frows = np.concatenate([g.rows.ravel() for g in groups])
+
+    def fn(y):
+        y_ext = jnp.concatenate([y, jnp.zeros((1,), y.dtype)])
+        outs, blocks = [], []
+        for g in groups:
+            Y = y_ext[g.cols]
+            if closed_form and g.block is not None:
+                out, dF = g.block(Y)
+            else:
+                c = Y.shape[1]
+                out, lin = jax.linearize(g.fn, Y)
+                seeds = jnp.broadcast_to(jnp.eye(c, dtype=y.dtype)[:, None, :], (c,) + Y.shape)
+                dF = jnp.moveaxis(jax.vmap(lin)(seeds), 0, 2)  # (items, r, c)
+            outs.append(out.ravel())
+            blocks.append(dF.ravel())
+        f = jnp.zeros((m + 1,), y.dtype).at[frows].add(jnp.concatenate(outs))
+        J = jnp.zeros((m + 1, n + 1), y.dtype).at[rows, cols].add(jnp.concatenate(blocks))
+        return f[:m], J[:m, :n]
+
+    return fn
+
+
+def local(model, poses: Poses, drivers, loads):
+    """``J(rest)``: the solver's Jacobian in the local coordinates at `poses` (zero pose
+    increments; ``rest`` the multipliers and driver unknowns, ``y[6 nb:]``), assembled from
+    the closed-form blocks where a kind has one."""
+    fn = assembled(model, poses, drivers, loads, closed_form=True)
+    nq = 6 * model.n_bodies
+
+    def jac(rest):
+        return fn(jnp.concatenate([jnp.zeros((nq,), rest.dtype), rest]))[1]
+
+    return jac
+
+
+def _groups(model, ref: Poses, drivers, loads):
+    from ._equilibrium import DEG, F0, K0, MM, loaded_radius
+
+    nb = model.n_bodies
+    nq, nj, jgroups, jrest, first = layout(model)
+    n = m = nq + nj + 3
+    pad = n  # the padding unknown (always 0) and the dropped row
+    up0, steer0 = nq + nj, nq + nj + 2
+
+    p_ext = jnp.concatenate([ref.p, jnp.zeros((1, 3))])
+    R_ext = jnp.concatenate([ref.R, jnp.eye(3)[None]])
+    X_ext = jnp.stack([model.points[k] for k in model.body_ref] + [jnp.zeros(3)])
+
+    def q_index(b):
+        return [pad] * 6 if b == CHASSIS else list(range(6 * b, 6 * b + 6))
+
+    def poses_of(bodies, Yq):
+        """Per-item poses of ``bodies`` (items, 2) from their increments ``Yq`` (items, 2, 6),
+        as the ``ext`` of :mod:`jaxsusp._model`'s batched kinds: every item's first body,
+        then every item's second (the chassis, -1, reads its fixed pose)."""
+        idx = np.asarray(bodies).T.reshape(-1)
+        dq = jnp.swapaxes(Yq, 0, 1).reshape(-1, 6)
+        p = p_ext[idx] + dq[:, :3]
+        R = jax.vmap(exp_so3)(dq[:, 3:]) @ R_ext[idx]
+        return p, R, X_ext[idx]
+
+    def levers(ends, keys_i, keys_j):
+        """Current positions ``x`` and levers ``r = x - p`` (world) of the points ``keys_i``
+        on each item's first body and ``keys_j`` on its second; and the second's pose."""
+        I = np.asarray([e[0] for e in ends])
+        J = np.asarray([e[1] for e in ends])
+        Xi = jnp.stack([model.points[k] for k in keys_i])
+        Xj = jnp.stack([model.points[k] for k in keys_j])
+        r_i = jnp.einsum("kab,kb->ka", R_ext[I], Xi - X_ext[I])
+        r_j = jnp.einsum("kab,kb->ka", R_ext[J], Xj - X_ext[J])
+        return p_ext[I] + r_i, r_i, p_ext[J] + r_j, r_j, p_ext[J], R_ext[J], R_ext[I]
+
+    groups = []
+
+    def add(cols, rows, fn, block=None):
+        groups.append(Group(np.asarray(cols, int), np.asarray(rows, int), fn, block))
+
+    def pair_cols(items):
+        return [q_index(it.i) + q_index(it.j) for it in items]
+
+    # Bushings (and any other batched element kind): forces on their two bodies.
+    egroups, erest = grouped(model.elements, BATCHED_ELEMENTS)
+    for kind, es in egroups:
+        k = len(es)
+        pair = (np.arange(k), k + np.arange(k))
+        ends = [(e.i, e.j) for e in es]
+
+        def fn(Y, kind=kind, es=es, pair=pair, ends=ends):
+            def defl(Y):
+                ext = poses_of(ends, Y.reshape(-1, 2, 6))
+                return batch_deflection(kind, model, ext, es, bodies=pair)
+
+            d, vjp = jax.vjp(defl, Y)
+            (Q,) = vjp(-batch_force(kind, es, d))
+            return Q / F0
+
+        block = None
+        if kind is Bushing:
+            geo = levers(ends, *[[e.key for e in es]] * 2)
+            block = functools.partial(_bushing_block, model, es, geo)
+        cols = pair_cols(es)
+        add(cols, cols, fn, block)
+
+    # Ball joints and distance links: reactions on their bodies, and their equations.
+    for kind, js in jgroups:
+        k = len(js)
+        s = js[0].size()
+        pair = (np.arange(k), k + np.arange(k))
+        ends = [(j.i, j.j) for j in js]
+
+        def fn(Y, kind=kind, js=js, pair=pair, s=s, ends=ends):
+            def gap(Yq):
+                ext = poses_of(ends, Yq.reshape(-1, 2, 6))
+                return batch_residual(kind, model, ext, js, bodies=pair).reshape(-1, s)
+
+            g, vjp = jax.vjp(gap, Y[:, :12])
+            (Q,) = vjp(-Y[:, 12:] * K0)
+            return jnp.concatenate([Q / F0, g], axis=1)
+
+        if kind is Spherical:
+            block = functools.partial(_ball_block, levers(ends, *[[j.key for j in js]] * 2))
+        elif kind is Distance:
+            geo = levers(ends, [j.key_i for j in js], [j.key_j for j in js])
+            L0 = jnp.stack([_design_length(model, j.key_i, j.key_j) for j in js])
+            block = functools.partial(_distance_block, geo, L0)
+        else:
+            block = None
+        q = pair_cols(js)
+        eq = [list(range(first[id(j)], first[id(j)] + s)) for j in js]
+        cols = [a + b for a, b in zip(q, eq)]
+        add(cols, cols, fn, block)
+
+    # Springs and stops: forces along the line between two points.
+    lines = [e for e in erest if isinstance(e, LINE_ELEMENTS)]
+    erest = [e for e in erest if not isinstance(e, LINE_ELEMENTS)]
+    if lines:
+        ends = [(e.i, e.j) for e in lines]
+        geo = levers(ends, [e.key_i for e in lines], [e.key_j for e in lines])
+
+        def law(L):
+            return jnp.stack([e.force(L[n : n + 1])[0] for n, e in enumerate(lines)])
+
+        def line_fn(Y):
+            p, R, X = poses_of(ends, Y.reshape(-1, 2, 6))
+            k = len(lines)
+            Xi = jnp.stack([model.points[e.key_i] for e in lines])
+            Xj = jnp.stack([model.points[e.key_j] for e in lines])
+
+            def length(Y):
+                p, R, X = poses_of(ends, Y.reshape(-1, 2, 6))
+                xi = p[:k] + jnp.einsum("kab,kb->ka", R[:k], Xi - X[:k])
+                xj = p[k:] + jnp.einsum("kab,kb->ka", R[k:], Xj - X[k:])
+                return jnp.linalg.norm(xi - xj, axis=-1)
+
+            L, vjp = jax.vjp(length, Y)
+            (Q,) = vjp(-law(L))
+            return Q / F0
+
+        cols = pair_cols(lines)
+        add(cols, cols, line_fn, functools.partial(_line_block, law, geo))
+
+    # Everything else, one by one, through its own deflection/force or residual.
+    def single(item, is_joint):
+        bodies = [b for b in _bodies(item, nb) if b != CHASSIS]
+        s = item.size() if is_joint else 0
+        idx = jnp.asarray(bodies, int)
+
+        def fn(Y):
+            def geo(Yq):
+                dq = Yq.reshape(len(bodies), 6)
+                p = ref.p.at[idx].set(ref.p[idx] + dq[:, :3])
+                R = ref.R.at[idx].set(jax.vmap(exp_so3)(dq[:, 3:]) @ ref.R[idx])
+                poses = Poses(p=p, R=R)
+                return item.residual(model, poses) if is_joint else item.deflection(model, poses)
+
+            nql = 6 * len(bodies)
+            d, vjp = jax.vjp(geo, Y[0, :nql])
+            cot = -Y[0, nql:] * K0 if is_joint else -item.force(d)
+            (Q,) = vjp(cot)
+            parts = [Q / F0] + ([d] if is_joint else [])
+            return jnp.concatenate(parts)[None]
+
+        cols = [c for b in bodies for c in q_index(b)]
+        if is_joint:
+            cols += list(range(first[id(item)], first[id(item)] + s))
+        add([cols], [cols], fn)
+
+    for e in erest:
+        single(e, False)
+    for j in jrest:
+        single(j, True)
+
+    # The rack: column stiffness and assist, the applied rack force, the steering driver.
+    rack = model.rack
+    rack_y0 = model.points[model.body_ref[rack]][1]
+    st = model.steering
+
+    def rack_fn(Y):
+        dq, phi = Y[0, :6], Y[0, 6]
+        u = ref.p[rack, 1] + dq[1] - rack_y0
+        F = st.rack_force(u, phi) + loads.rack_force
+        sm = drivers.steer_mode
+        row = sm * (u - drivers.steer * MM) + (1.0 - sm) * (phi - drivers.steer * DEG)
+        Q = jnp.zeros(6).at[1].set(F)
+        return jnp.concatenate([Q / F0, row[None]])[None]
+
+    add([q_index(rack) + [steer0]], [q_index(rack) + [steer0]], rack_fn)
+
+    # Each wheel: jack or tyre force, the applied loads, the height or force driver.
+    for i, w in enumerate(model.wheels):
+
+        def wheel_fn(Y, i=i, w=w):
+            dq, up = Y[0, :6], Y[0, 6] * F0
+            R = loaded_radius(model, i, up)
+            Fcp = loads.contact_force[i]
+            F = Fcp + loads.center_force[i] + jnp.array([0.0, 0.0, 1.0]) * up
+            lever = jnp.array([0.0, 0.0, -1.0]) * R
+            M = loads.center_moment[i] * MM + jnp.cross(lever, Fcp)
+            Q = jnp.concatenate([F, left_jacobian(dq[3:]).T @ M])
+            height = ref.p[w.carrier, 2] + dq[2] - model.points[w.center_key][2]
+            if w.tyre_rate is not None:
+                height = height + up / w.tyre_rate
+            fm = drivers.force_mode[i]
+            row = (1.0 - fm) * (height - drivers.wheel_travel[i] * MM) + fm * (
+                (up - drivers.wheel_force[i]) / F0
+            )
+            return jnp.concatenate([Q / F0, row[None]])[None]
+
+        idx = q_index(w.carrier) + [up0 + i]
+        add([idx], [idx], wheel_fn)
+
+    return groups, n, m
+
+
+def _ball_block(geo, Y):
+    """Ball joints: ``g = x_i - x_j``; rows ``Q_i, Q_j, g``, columns ``q_i, q_j, lam``."""
+    from ._equilibrium import F0, K0
+
+    x_i, r_i, x_j, r_j = geo[:4]
+    lam = Y[:, 12:] * K0
+    G = _point_jacobian(r_i, r_j)  # (k, 3, 12)
+    Q = -jnp.einsum("kcq,kc->kq", G, lam)
+    B = jnp.zeros(Y.shape[:1] + (15, 15))
+    B = B.at[:, :12, :12].set(-_rotation_hessians(lam, r_i, lam, r_j, 12) / F0)
+    B = B.at[:, :12, 12:].set(-jnp.swapaxes(G, 1, 2) * (K0 / F0))
+    B = B.at[:, 12:, :12].set(G)
+    return jnp.concatenate([Q / F0, x_i - x_j], axis=1), B
+
+
+def _distance_block(geo, L0, Y):
+    """Distance links: ``g = (|x_i - x_j|^2 - L0^2) / (2 L0)``."""
+    from ._equilibrium import F0, K0
+
+    x_i, r_i, x_j, r_j = geo[:4]
+    lam = Y[:, 12] * K0
+    D = _point_jacobian(r_i, r_j)
+    d = x_i - x_j
+    n = d / L0[:, None]
+    G = jnp.einsum("kc,kcq->kq", n, D)
+    g = (jnp.sum(d * d, axis=-1) - L0**2) / (2.0 * L0)
+    H = jnp.einsum("kcq,kcr->kqr", D, D) / L0[:, None, None]
+    H = H + _rotation_hessians(n, r_i, n, r_j, 12)
+    B = jnp.zeros(Y.shape[:1] + (13, 13))
+    B = B.at[:, :12, :12].set(-lam[:, None, None] * H / F0)
+    B = B.at[:, :12, 12].set(-G * (K0 / F0))
+    B = B.at[:, 12, :12].set(G)
+    Q = -G * lam[:, None]
+    return jnp.concatenate([Q / F0, g[:, None]], axis=1), B
+
+
+def _line_block(law, geo, Y):
+    """Springs and stops: ``dV/dL = law(L)`` with ``L = |x_i - x_j|``."""
+    from ._equilibrium import F0
+
+    x_i, r_i, x_j, r_j = geo[:4]
+    D = _point_jacobian(r_i, r_j)
+    d = x_i - x_j
+    L = jnp.linalg.norm(d, axis=-1)
+    u = d / L[:, None]
+    phi, dphi = jax.jvp(law, (L,), (jnp.ones_like(L),))
+    gL = jnp.einsum("kc,kcq->kq", u, D)
+    P = (jnp.eye(3) - u[:, :, None] * u[:, None, :]) / L[:, None, None]
+    H = jnp.einsum("kcq,kcd,kdr->kqr", D, P, D) + _rotation_hessians(u, r_i, u, r_j, 12)
+    B = -(dphi[:, None, None] * gL[:, :, None] * gL[:, None, :] + phi[:, None, None] * H)
+    return -gL * phi[:, None] / F0, B / F0
+
+
+def _relative_log(S, w):
+    """``log(exp(w) S)``: the bushing's rotation after a small turn ``w`` of body i (in
+    body j's frame)."""
+    return log_so3(exp_so3(w) @ S)
+
+
+def _bushing_block(model, es, geo, Y):
+    """Bushings: deflections ``t = A (x_i - x_j)`` with ``A = B^T R_j^T`` and
+    ``rho = B^T log(R_j^T R_i)`` (``B``: the bushing frame in body j's), forces ``f(d)``;
+    ``Q = -D^T f``, and its Jacobian ``-D^T f' D`` less the forces times the deflections'
+    Hessians. A turn ``delta_i``, ``delta_j`` of the bodies turns ``R_j^T R_i`` into
+    ``exp(w) R_j^T R_i`` with ``w = R_j^T (delta_i - delta_j - delta_j x delta_i / 2)`` to
+    second order (Baker-Campbell-Hausdorff); the first and second derivatives of
+    ``w -> log(exp(w) S)`` at 0 are taken by forward mode over its three unknowns."""
+    from ._equilibrium import F0
+
+    x_i, r_i, x_j, r_j, p_j, R_j, R_i = geo
+    k = Y.shape[0]
+    Bf = bushing_frame(
+        jnp.stack([axis_of(model, e.axis) for e in es]),
+        jnp.stack([axis_of(model, e.x_ref) for e in es]),
+    )
+    A = jnp.einsum("kai,kla->kil", Bf, R_j)  # B^T R_j^T
+    dx = x_i - x_j
+    t = jnp.einsum("kil,kl->ki", A, dx)
+    S = jnp.einsum("kai,kaj->kij", R_j, R_i)  # R_j^T R_i
+    zero = jnp.zeros((k, 3))
+    phi0 = jax.vmap(_relative_log)(S, zero)
+    Jg = jax.vmap(jax.jacfwd(_relative_log, argnums=1))(S, zero)  # (k, 3, 3)
+    rho = jnp.einsum("kai,ka->ki", Bf, phi0)
+    d = jnp.concatenate([t, rho], axis=1)
+    f, df = jax.jvp(lambda d: batch_force(Bushing, es, d), (d,), (jnp.ones_like(d),))
+    o = jnp.zeros((k, 3, 3))
+    Dt = jnp.einsum("kil,klq->kiq", A, _point_jacobian(r_i, x_i - p_j))
+    RjT = jnp.swapaxes(R_j, 1, 2)
+    W = jnp.concatenate([o, RjT, o, -RjT], axis=-1)  # dw/dq (k, 3, 12)
+    Dr = jnp.einsum("kai,kab,kbq->kiq", Bf, Jg, W)
+    D = jnp.concatenate([Dt, Dr], axis=1)  # (k, 6, 12)
+    Q = -jnp.einsum("kaq,ka->kq", D, f)
+    K = -jnp.einsum("kaq,ka,kar->kqr", D, df, D)
+    # Translational forces times the Hessian of t.
+    a = jnp.einsum("kil,ki->kl", A, f[:, :3])  # A^T f_t (world)
+    ax = _skew(a)
+    # delta_i: H(a, r_i); delta_j: H(a, x_i - p_j) (the lever from body j's reference)
+    H = _rotation_hessians(a, r_i, -a, x_i - p_j, 12)
+    H = H.at[:, 0:3, 9:12].add(-ax).at[:, 9:12, 0:3].add(ax)
+    H = H.at[:, 6:9, 9:12].add(ax).at[:, 9:12, 6:9].add(-ax)
+    rx = _skew(r_i)
+    H = H.at[:, 3:6, 9:12].add(-rx @ ax).at[:, 9:12, 3:6].add(-ax @ rx)
+    # Rotational forces (moments) times the Hessian of rho.
+    m = jnp.einsum("kai,ki->ka", Bf, f[:, 3:])  # B f_r
+    Hg = jax.vmap(jax.hessian(lambda S, w, m: m @ _relative_log(S, w), argnums=1))(S, zero, m)
+    W6 = jnp.concatenate([RjT, -RjT], axis=-1)  # (k, 3, 6) over (delta_i, delta_j)
+    Hr = jnp.einsum("kai,kab,kbj->kij", W6, Hg, W6)
+    u = jnp.einsum("kab,kb->ka", R_j, jnp.einsum("kba,kb->ka", Jg, m))  # R_j Jg^T m
+    ux = 0.5 * _skew(u)
+    Hr = Hr.at[:, 3:6, 0:3].add(ux).at[:, 0:3, 3:6].add(-ux)
+    rot = np.r_[3:6, 9:12]
+    H = H.at[:, rot[:, None], rot[None, :]].add(Hr)
+    return Q / F0, (K - H) / F0
+
+
+def jacobian(model, ref: Poses, drivers, loads):
+    """``J(y)``: the assembled Jacobian alone (see :func:`assembled`)."""
+    fn = assembled(model, ref, drivers, loads)
+    return lambda y: fn(y)[1]
