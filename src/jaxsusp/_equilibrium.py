@@ -371,15 +371,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
     tangent predictor along a continuation), or ``None``."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)
-    import os  # noqa
-
-    if os.environ.get("JX_JAC") == "sparse":
-        from ._sparse import residual_pattern, sparse_jacobian
-
-        fjac = lambda y: _residual_solve(y, (model, ref, drivers, loads))  # noqa: E731
-        jac = sparse_jacobian(fjac, residual_pattern(model))
-    else:
-        jac = solve_jacobian(model, ref, drivers, loads)
+    jac = solve_jacobian(model, ref, drivers, loads)
     merit_w, tol_w = _row_weights(model)
     sol = optx.root_find(
         _residual_solve,
