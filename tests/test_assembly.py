@@ -96,7 +96,7 @@ def test_newton_factors_apply_the_solve_jacobian():
     (st, y0, nq), *_ = _states(model)
     nb = model.n_bodies
     args = (model, st.poses, st.drivers, st.loads)
-    newton = DampedNewton(n_bodies=nb, jacobian=lambda f, y: E.solve_jacobian(*args)(y), local=True)
+    newton = DampedNewton(n_bodies=nb, jacobian=E._newton_jacobian, local=True)
     f = lambda z, a: (E._residual_solve(z, a), None)  # noqa: E731
     r = jax.random.normal(jax.random.PRNGKey(3), y0.shape)
     # Zero increments: the exact Jacobian.

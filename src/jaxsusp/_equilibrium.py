@@ -363,6 +363,13 @@ def solve_jacobian(model: Model, ref: Poses, drivers: Drivers, loads: Loads):
     return jac
 
 
+def _newton_jacobian(y, args):
+    """:func:`solve_jacobian` at ``y`` for the solver's ``args`` (a module-level function, so
+    that the solver, static data of the implicit adjoint, holds no traced values)."""
+    model, ref, drivers, loads = args
+    return solve_jacobian(model, ref, drivers, loads)(y)
+
+
 @eqx.filter_jit
 @with_model_linalg
 def _solve_factored(model, drivers, loads, init, factors, max_steps):
@@ -371,14 +378,13 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
     tangent predictor along a continuation), or ``None``."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_guess(model, init)
-    jac = solve_jacobian(model, ref, drivers, loads)
     merit_w, tol_w = _row_weights(model)
     sol = optx.root_find(
         _residual_solve,
         DampedNewton(
             n_bodies=model.n_bodies,
             atol=ATOL,
-            jacobian=lambda f, y: jac(y),
+            jacobian=_newton_jacobian,
             weights=merit_w,
             tol_weights=tol_w,
             refuse=max_rate(model) > RESOLVABLE_RATE,

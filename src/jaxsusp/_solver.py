@@ -102,8 +102,10 @@ class DampedNewton(optx.AbstractRootFinder):
     - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
     - `ladder`: number of halvings tried by the line search.
     - `max_step`: the largest Newton step (max-norm, scaled units) before the line search.
-    - `jacobian`: ``jacobian(f, y)``, the Jacobian of ``f`` at ``y``; default ``jax.jacfwd``
-      (the axle passes its sparse, coloured one).
+    - `jacobian`: ``jacobian(y, args)``, the Jacobian of ``fn(., args)`` at ``y``; default
+      ``jax.jacfwd``. A plain function of its arguments: it must not close over traced
+      values (the solver is static data of the implicit adjoint); the axle passes its
+      assembled one.
     - `weights`: per-row weights of ``f`` in the line search's merit ``|w f|^2``.
     - `tol_weights`: per-row weights of ``f`` in the convergence test ``max|w f| < atol``.
       Neither changes the Newton step.
@@ -151,7 +153,7 @@ class DampedNewton(optx.AbstractRootFinder):
 
     def _jac(self, fn, y, args):
         f_only = lambda z: fn(z, args)[0]  # noqa: E731
-        return jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(f_only, y)
+        return jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(y, args)
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
         del aux_struct, tags
