@@ -3,15 +3,13 @@
 
 The solver's Newton steps and the compliance matrix use the Jacobian in the local
 coordinates at the current poses, assembled from closed-form blocks (ball joints, distance
-links, springs and stops, bushings); the forward-mode blocks of every piece add up to the
-residual and its Jacobian anywhere. Both are checked here at states far from equilibrium,
+links, springs and stops, bushings) and the forward-mode blocks of the other pieces. The
+assembled residual and Jacobian are checked here at states far from equilibrium,
 with random multipliers and loads, bodies turned by up to several degrees and moved by
 centimetres (bump and rebound stops engaged on some), so that every geometric-stiffness term
 is non-zero; on every shipped config and the Chrono files jaxsusp reads (curves, tyres,
 bushing axles, the MacPherson's strut).
 """
-
-import warnings
 
 import equinox as eqx
 import jax
@@ -20,7 +18,7 @@ import numpy as np
 import pytest
 
 import jaxsusp
-from conftest import ROOT
+from helpers import load_named
 from jaxsusp import _assembly as A
 from jaxsusp import _equilibrium as E
 from jaxsusp._loadcases import _design_state
@@ -41,12 +39,7 @@ LOADS = jaxsusp.Loads(
 )
 
 
-def _model(name):
-    if name.endswith(".toml"):
-        return jaxsusp.load(ROOT / "configs" / name)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return jaxsusp.load(ROOT / "data" / "chrono" / name)
+_model = load_named
 
 
 def _states(model):

@@ -24,7 +24,6 @@ data), so the Chrono double wishbones compile once.
 """
 
 import dataclasses
-import warnings
 
 import equinox as eqx
 import numpy as np
@@ -32,6 +31,7 @@ import pytest
 
 import jaxsusp
 from conftest import ROOT
+from helpers import load_named
 from jaxsusp._model import Bushing, axis_of
 from make_core_reference import CASES, CHRONO, SHIPPED
 
@@ -40,12 +40,7 @@ RTOL = 1e-9
 ZERO = 1e-8  # user units (mm, deg, N, ...): below this along a whole sweep, a value is zero
 
 
-def _model(name):
-    if name.endswith(".toml"):
-        return jaxsusp.load(ROOT / "configs" / name)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return jaxsusp.load(ROOT / "data" / "chrono" / name)
+_model = load_named
 
 
 def _compare(name, case, res):

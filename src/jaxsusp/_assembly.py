@@ -498,9 +498,3 @@ def _bushing_block(model, es, geo, Y):
     rot = np.r_[3:6, 9:12]
     H = H.at[:, rot[:, None], rot[None, :]].add(Hr)
     return Q / F0, (K - H) / F0
-
-
-def jacobian(model, ref: Poses, drivers, loads):
-    """``J(y)``: the assembled Jacobian alone (see :func:`assembled`)."""
-    fn = assembled(model, ref, drivers, loads)
-    return lambda y: fn(y)[1]

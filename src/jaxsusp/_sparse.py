@@ -14,8 +14,9 @@ happens to be inactive at one point (a bump stop out of contact) still has its e
 ``tests/test_sparse.py`` checks it against ``jax.jacfwd``.
 
 The solver no longer uses it: its Jacobian is assembled from per-element closed-form blocks
-(:mod:`jaxsusp._assembly`), about 3x cheaper batched and 7x fewer floating-point operations.
-It stays as the independent second method the tests and benchmarks compare with.
+(:mod:`jaxsusp._assembly`): for the five-link axle batched, 130 instead of 590 us per point
+and 8x fewer floating-point operations. It stays as the independent second method the
+tests and benchmarks compare with.
 """
 
 from __future__ import annotations
