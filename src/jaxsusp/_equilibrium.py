@@ -40,7 +40,7 @@ import optimistix as optx
 from jaxtyping import Array, Float, Int
 
 from . import _assembly as assembly
-from ._linalg import factor, with_model_linalg
+from ._linalg import factor, is_plain, with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
@@ -57,7 +57,7 @@ from ._model import (
     grouped,
 )
 from ._rotation import exp_so3, left_jacobian
-from ._solver import DampedNewton, Factors, solution_factors
+from ._solver import DampedNewton, Factors, SolverJacobianSolve, solution_factors
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
@@ -134,7 +134,8 @@ class State(eqx.Module):
     - `result`: optimistix result code (``optx.RESULTS.successful`` when converged).
     - `residual`: max of the scaled residual at the solution, weighed as in the convergence
       test (converged below 1e-12).
-    - `steps`: Newton steps taken.
+    - `steps`: Newton steps taken (each forms and factorises one Jacobian).
+    - `chords`: chord steps tried (one residual each, with the factors at hand).
     """
 
     poses: Poses
@@ -146,6 +147,7 @@ class State(eqx.Module):
     result: optx.RESULTS
     residual: Float[Array, ""]
     steps: Int[Array, ""]
+    chords: Int[Array, ""]
 
     @property
     def converged(self):
@@ -393,7 +395,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
         y0,
         args=(model, ref, drivers, loads),
         options=None if factors is None else {"factors": factors},
-        adjoint=optx.ImplicitAdjoint(),
+        adjoint=optx.ImplicitAdjoint(linear_solver=SolverJacobianSolve()),
         max_steps=max_steps,
         throw=False,
     )
@@ -414,6 +416,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
         result=result,
         residual=res,
         steps=sol.stats["num_steps"],
+        chords=sol.state.chords,
     )
     return state, solution_factors(sol.state.factors, sol.value, model.n_bodies)
 
@@ -424,7 +427,7 @@ def start_factors(model: Model, drivers: Drivers, loads: Loads) -> Factors:
     J = assembly.local(model, model.design_poses(), drivers, loads)(y0[6 * model.n_bodies :])
     lu, piv = factor(J)
     eye = jnp.broadcast_to(jnp.eye(3, dtype=lu.dtype), (model.n_bodies, 3, 3))
-    return jax.lax.stop_gradient(Factors(lu, piv, eye))
+    return jax.lax.stop_gradient(Factors(lu, piv, eye, is_plain()))
 
 
 def _solve(model, drivers, loads, init, max_steps):

@@ -73,6 +73,29 @@ def lu_solve(lu, perm, b):
     return jax.lax.fori_loop(0, n, bwd, x)
 
 
+def lu_solve_transposed(lu, perm, b):
+    """Solve ``A^T x = b`` from :func:`lu_factor` (``A^T = U^T L^T P``); `b`: (n,) or (n, m)."""
+    n = lu.shape[-1]
+    idx = jnp.arange(n)
+
+    def fwd(i, z):  # U^T z = b: U^T is lower triangular
+        col = jnp.where(idx < i, lu[:, i], 0.0)
+        return z.at[i].set((z[i] - col @ z) / lu[i, i])
+
+    def bwd(j, w):  # L^T w = z: unit upper triangular
+        i = n - 1 - j
+        col = jnp.where(idx > i, lu[:, i], 0.0)
+        return w.at[i].add(-(col @ w))
+
+    w = jax.lax.fori_loop(0, n, bwd, jax.lax.fori_loop(0, n, fwd, b))
+    return jnp.zeros_like(w).at[perm].set(w)
+
+
+def is_plain() -> bool:
+    """Whether the solves being traced now are plain JAX (:func:`plain_jax`)."""
+    return _PLAIN[0]
+
+
 def solve(A, b):
     """``A x = b`` (`b`: (n,) or (n, m))."""
     if _PLAIN[0]:
@@ -94,12 +117,13 @@ def factor(A):
     return jax.scipy.linalg.lu_factor(A)
 
 
-def factor_solve(factors, b):
-    """``A^-1 b`` from :func:`factor` (`b`: (n,) or (n, m)); traced in the mode that made the
-    factors (a permutation vector in plain JAX, LAPACK's pivot swaps otherwise)."""
-    if _PLAIN[0]:
-        return lu_solve(*factors, b)
-    return jax.scipy.linalg.lu_solve(factors, b)
+def factor_solve(factors, b, transpose: bool = False, plain: bool | None = None):
+    """``A^-1 b`` (or ``A^-T b``) from :func:`factor` (`b`: (n,) or (n, m)). `plain`: the
+    mode that made the factors (a permutation vector in plain JAX, LAPACK's pivot swaps
+    otherwise); by default the mode being traced now."""
+    if _PLAIN[0] if plain is None else plain:
+        return (lu_solve_transposed if transpose else lu_solve)(*factors, b)
+    return jax.scipy.linalg.lu_solve(factors, b, trans=1 if transpose else 0)
 
 
 def with_model_linalg(fn):

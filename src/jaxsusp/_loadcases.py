@@ -253,6 +253,7 @@ def _design_state(model: Model) -> State:
         result=optx.RESULTS.successful,
         residual=jnp.zeros(()),
         steps=jnp.zeros((), int),
+        chords=jnp.zeros((), int),
     )
 
 
@@ -281,21 +282,21 @@ def _ramped(d, lo, base, f, ph, fb):
 
 
 def _step_outputs(model, st, factors, ph):
-    """C (from the solver's factors) and the characteristic values on step rows (phase 2),
-    zeros on ramp rows."""
-
-    def outputs(st, factors):
-        C = compliance_from_factors(model, st, factors)
-        return C, characteristics(model, st, C)
-
-    shapes = jax.eval_shape(outputs, st, factors)
+    """C (from the solver's factors) on step rows (phase 2), zeros on ramp rows."""
     return jax.lax.cond(
         ph == 2,
-        outputs,
-        lambda *_: jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes),
+        lambda st, f: compliance_from_factors(model, st, f),
+        lambda st, f: jnp.zeros((18, 18), st.lam.dtype),
         st,
         factors,
     )
+
+
+def _row_values(model, states, C):
+    """The characteristic values of every row (leading axis), evaluated after the
+    continuation as one batch: inside the scan they would run one row at a time, each as
+    many small kernels (their cost, not their arithmetic, dominates a single sweep)."""
+    return jax.vmap(lambda st, c: characteristics(model, st, c))(states, C)
 
 
 def _first_factors(model, drivers, loads, base_loads):
@@ -340,9 +341,9 @@ def _sweep(
         f, ph, (d, lo) = x
         d, lo = _ramped(d, lo, base_loads, f, ph, fb)
         st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
-        C, cv = _step_outputs(model, st, st_fac, ph)
+        C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C, cv)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
 
     start = _design_state(model)
     fac0 = _first_factors(model, drivers, loads, base_loads)
@@ -350,7 +351,8 @@ def _sweep(
     ref_toe = characteristics_toe(
         model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
     )
-    states, C, cv = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    states, C = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    cv = _row_values(model, states, C)
     cv["axle"].update(_ackermann(model, cv, ref_toe))
     return SweepResult(values=cv, C=C, states=states)
 
@@ -406,9 +408,9 @@ def _sweep_cases(
         fb = jnp.where(first, 0.0, fb)
         d, lo = _ramped(d, lo, base, f, ph, fb)
         st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
-        C, cv = _step_outputs(model, st, st_fac, ph)
+        C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C, cv)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
 
     _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0), xs)
     out = jax.tree_util.tree_map(
@@ -416,7 +418,8 @@ def _sweep_cases(
     )
     design_rows = jax.tree_util.tree_map(lambda x: x[:, 0] if eqx.is_array(x) else x, out[0])
     ref_toe = jax.vmap(lambda st: characteristics_toe(model, st))(design_rows)
-    states, C, cv = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    states, C = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    cv = jax.vmap(lambda st, c: _row_values(model, st, c))(states, C)
     cv["axle"].update(jax.vmap(lambda c, t: _ackermann(model, c, t))(cv, ref_toe))
     return SweepResult(values=cv, C=C, states=states)
 

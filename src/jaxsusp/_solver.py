@@ -32,13 +32,14 @@ from collections.abc import Callable
 from typing import Any
 
 import equinox as eqx
+import equinox.internal as eqxi
 import jax
 import jax.numpy as jnp
 import lineax as lx
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
-from ._linalg import factor, factor_solve
+from ._linalg import factor, factor_solve, is_plain
 from ._rotation import left_jacobian, left_jacobian_inverse
 
 
@@ -49,6 +50,7 @@ class Factors(eqx.Module):
     lu: Float[Array, "n n"]
     piv: Array
     T: Float[Array, "nb 3 3"]
+    plain: bool = eqx.field(static=True, default=False)  # made in plain JAX (`_linalg`)
 
 
 def _rotate(T, x, transpose: bool):
@@ -63,9 +65,11 @@ def _rotate(T, x, transpose: bool):
     return jnp.concatenate([q, x[nq:]])
 
 
-def local_solve(factors: Factors, r):
-    """``J_local^-1 r`` from the factors (``T J^-1 T^T r``)."""
-    x = factor_solve((factors.lu, factors.piv), _rotate(factors.T, r, transpose=True))
+def local_solve(factors: Factors, r, transpose: bool = False):
+    """``J_local^-1 r`` from the factors (``T J^-1 T^T r``), or with ``transpose`` the
+    transposed solve ``J_local^-T r`` (``T J^-T T^T r``)."""
+    lu = (factors.lu, factors.piv)
+    x = factor_solve(lu, _rotate(factors.T, r, True), transpose, plain=factors.plain)
     return _rotate(factors.T, x, transpose=False)
 
 
@@ -76,7 +80,7 @@ def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
     took no step, where ``theta = 0``)."""
     theta = jax.lax.stop_gradient(y[: 6 * n_bodies]).reshape(n_bodies, 6)[:, 3:]
     T = jax.vmap(left_jacobian)(theta) @ factors.T
-    return Factors(factors.lu, factors.piv, T)
+    return Factors(factors.lu, factors.piv, T, factors.plain)
 
 
 class _NewtonState(eqx.Module):
@@ -85,6 +89,11 @@ class _NewtonState(eqx.Module):
     step_size: Float[Array, ""]
     result: optx.RESULTS
     steps: Int[Array, ""]
+    chords: Int[Array, ""]
+
+
+def _where(pred, new, old):
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(pred, a, b), new, old)
 
 
 def _factorise(J):
@@ -134,6 +143,8 @@ class DampedNewton(optx.AbstractRootFinder):
     tol_weights: Array | None = None
     refuse: Array | None = None
     local: bool = eqx.field(static=True, default=False)
+    chords: int = eqx.field(static=True, default=16)
+    chord_rate: float = eqx.field(static=True, default=0.8)
 
     def _factors(self, fn, y, args):
         lu, piv = _factorise(self._jac(fn, y, args))
@@ -143,10 +154,24 @@ class DampedNewton(optx.AbstractRootFinder):
             T = jax.vmap(left_jacobian_inverse)(theta)
         else:
             T = jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (nb, 3, 3))
-        return jax.lax.stop_gradient(Factors(lu, piv, T))
+        return jax.lax.stop_gradient(Factors(lu, piv, T, is_plain()))
 
     def _merit_norm(self, f):
         return f if self.weights is None else f * self.weights
+
+    def _merit(self, f):
+        return jnp.sum(self._merit_norm(f) ** 2)
+
+    def _converged(self, f):
+        return self.norm(self._tol_norm(f)) < self.atol
+
+    def _capped(self, diff):
+        # Cap the motion of the bodies (0.1 m, 0.1 rad): near a singular configuration the
+        # Newton step can be huge; the cap keeps iterates physical. Multipliers and driver
+        # forces are not capped: the residual is linear in them, and capping them in a
+        # heavily loaded axle (tens of kN in the joints) only slows Newton down.
+        size = jnp.max(jnp.abs(diff[: 6 * self.n_bodies]))
+        return diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
 
     def _tol_norm(self, f):
         return f if self.tol_weights is None else f * self.tol_weights
@@ -166,6 +191,7 @@ class DampedNewton(optx.AbstractRootFinder):
             step_size=jnp.array(1.0, f_struct.dtype),
             result=optx.RESULTS.successful,
             steps=jnp.array(0),
+            chords=jnp.array(0),
         )
 
     def step(self, fn, y, args, options, state, tags):
@@ -178,45 +204,54 @@ class DampedNewton(optx.AbstractRootFinder):
         # The Newton step with the factors at hand: those of the last accepted point (in the
         # coordinates of this solve, T = I) or, on the first step of a solve started from a
         # previous solution, that solution's in its local coordinates (the tangent predictor).
-        diff = local_solve(state.factors, fx)
+        diff = self._capped(local_solve(state.factors, fx))
         # A singular J gives a non-finite step.
         solved = jnp.all(jnp.isfinite(diff))
         diff = jnp.where(solved, diff, 0.0)
-        # Cap the motion of the bodies (0.1 m, 0.1 rad): near a singular configuration the
-        # Newton step can be huge; the cap keeps iterates physical. Multipliers and driver
-        # forces are not capped: the residual is linear in them, and capping them in a
-        # heavily loaded axle (tens of kN in the joints) only slows Newton down.
-        size = jnp.max(jnp.abs(diff[: 6 * self.n_bodies]))
-        diff = diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
-        # Halve the step until Armijo's condition holds (at most `ladder` times), evaluating
-        # one candidate at a time: near a solution the full step is taken after one residual
-        # (under vmap the loop runs until every member has its step). Accept the first that
-        # satisfies it, the longest; if none does, the one with the smallest merit.
-        m0 = jnp.sum(self._merit_norm(fx) ** 2)
+        m0 = self._merit(fx)
 
-        def trial(alpha):
-            yc = y - alpha * diff
+        # One loop, one residual per iteration, in two phases:
+        # 1. line search: halve the step until Armijo's condition holds (at most `ladder`
+        #    times); accept the first step that satisfies it (the longest), or if none does the
+        #    one with the smallest merit. Near a solution the full step is taken after one
+        #    residual (under vmap the loop runs until every member is done).
+        # 2. chord steps: more steps with the same factors from the accepted point, as long as
+        #    each cuts the merit norm by at least `chord_rate` and the residual has not
+        #    converged (at most `chords`). Along a continuation the solve usually converges
+        #    here, and forms the Jacobian only where it stops (below). A chord step that does
+        #    not contract enough is not taken.
+        def body(c):
+            k, chording, alpha, acc, best, n_chords, _ = c
+            y_acc, f_acc, m_acc = acc
+            chord_step = self._capped(local_solve(state.factors, f_acc))
+            yc = jnp.where(chording, y_acc - chord_step, y - alpha * diff)
             fc = f_only(yc)
-            merit = jnp.sum(self._merit_norm(fc) ** 2)
-            merit = jnp.where(jnp.isfinite(merit), merit, jnp.inf)
-            return yc, fc, merit, merit <= (1.0 - 2e-4 * alpha) * m0
-
-        def searching(c):
-            k, ok = c[0], c[1]
-            return (~ok) & (k <= self.ladder)
-
-        def halve(c):
-            k, _, alpha, best = c
-            yc, fc, merit, ok = trial(alpha)
-            better = ok | (merit < best[2]) | (k == 0)
-            best = jax.tree_util.tree_map(
-                lambda new, old: jnp.where(better, new, old), (yc, fc, merit, alpha), best
+            mc = self._merit(fc)
+            finite = jnp.isfinite(mc) & jnp.all(jnp.isfinite(yc))
+            mc = jnp.where(finite, mc, jnp.inf)
+            # the line search
+            armijo = mc <= (1.0 - 2e-4 * alpha) * m0
+            better = ~chording & (armijo | (mc < best[2]) | (k == 0))
+            best = _where(better, (yc, fc, mc, alpha), best)
+            searched = ~chording & (armijo | (k >= self.ladder))
+            # the chords
+            contracted = chording & finite & (mc <= self.chord_rate**2 * m_acc)
+            acc = _where(contracted, (yc, fc, mc), _where(searched, best[:3], acc))
+            n_chords = n_chords + chording.astype(n_chords.dtype)
+            go = jnp.where(
+                chording,
+                contracted,
+                ~searched | (solved & jnp.all(jnp.isfinite(acc[0])) & jnp.isfinite(acc[2])),
             )
-            return k + 1, ok, 0.5 * alpha, best
+            go = go & (n_chords < self.chords) & ~self._converged(acc[1])
+            return k + 1, chording | searched, 0.5 * alpha, acc, best, n_chords, go
 
         one = jnp.array(1.0, y.dtype)
-        init = (jnp.array(0), jnp.array(False), one, (y, fx, jnp.array(jnp.inf, y.dtype), one))
-        _, _, _, (new_y, f_new, _, step) = jax.lax.while_loop(searching, halve, init)
+        inf = jnp.array(jnp.inf, y.dtype)
+        zero = jnp.array(0)
+        init = (zero, jnp.array(False), one, (y, fx, m0), (y, fx, inf, one), zero, jnp.array(True))
+        final = jax.lax.while_loop(lambda c: c[-1], body, init)
+        (new_y, f_new, _), step, n_chords = final[3], final[4][3], final[5]
         finite = jnp.all(jnp.isfinite(new_y)) & jnp.all(jnp.isfinite(f_new))
         result = optx.RESULTS.where(
             solved,
@@ -230,12 +265,24 @@ class DampedNewton(optx.AbstractRootFinder):
         # Fresh factors are in this solve's coordinates (T = I, or J_l^-1 with `local`); the
         # caller turns them into the local coordinates at the solution
         # (:func:`solution_factors`).
+        factors = self._factors(fn, new_y, args)
+        # Converged: one last Newton correction with these factors, without a residual. The
+        # chords stop as soon as the residual is below the tolerance, where the error is of
+        # the order of the tolerance over the stiffness (1e-7 N at 30 N/mm: 3e-12 m); the
+        # correction takes it to the order of its square, as a last Newton step would. The
+        # residual kept (`f`, reported) is the one before it, an upper bound. The factors
+        # are those of the point before it: their Jacobian differs by the correction's
+        # relative size.
+        correction = local_solve(factors, f_new)
+        correct = finite & self._converged(f_new) & jnp.all(jnp.isfinite(correction))
+        new_y = jnp.where(correct, new_y - correction, new_y)
         new_state = _NewtonState(
             f=f_new,
-            factors=self._factors(fn, new_y, args),
+            factors=factors,
             step_size=step,
             result=result,
             steps=state.steps + 1,
+            chords=state.chords + n_chords,
         )
         # The axle's residual has no auxiliary output (root_find's has_aux=False).
         return new_y, new_state, None
@@ -243,10 +290,68 @@ class DampedNewton(optx.AbstractRootFinder):
     def terminate(self, fn, y, args, options, state, tags):
         del fn, y, args, options, tags
         failed = state.result != optx.RESULTS.successful
-        converged = self.norm(self._tol_norm(state.f)) < self.atol
+        converged = self._converged(state.f)
         if self.refuse is not None:
             failed = failed | self.refuse
         return failed | converged, state.result
 
     def postprocess(self, fn, y, aux, args, options, state, tags, result):
         return y, aux, {}
+
+
+class SolverJacobianSolve(lx.AbstractLinearSolver):
+    """The implicit adjoint's linear solves with :class:`DampedNewton`'s own Jacobian.
+
+    ``optx.ImplicitAdjoint`` differentiates a root ``f(y*, args) = 0`` by solving with the
+    Jacobian ``df/dy`` at ``y*``, given as a ``lineax.JacobianLinearOperator``; lineax's
+    default LU would form that matrix by forward mode over every unknown (one JVP of the whole
+    residual per column). This solver forms it as the Newton steps do (the solver's
+    ``jacobian``, assembled from per-element blocks, in the local coordinates at ``y*``) and
+    factorises it once; the forward and the transposed (reverse-mode) solves use those
+    factors. At a solution the result is the exact ``(df/dy)^-1`` (:func:`local_solve`).
+
+    The operator must be the one ``optx.root_find`` builds with a :class:`DampedNewton` that
+    has a ``jacobian``; any other operator is solved with ``lineax.LU``.
+    """
+
+    def init(self, operator, options):
+        newton = _root_find_newton(operator)
+        if newton is None:
+            return None, lx.LU().init(operator, options), eqxi.Static(False)
+        fn, solver, args = newton
+        return solver._factors(fn, operator.x, args), None, eqxi.Static(False)
+
+    def compute(self, state, vector, options):
+        factors, lu_state, transpose = state
+        if factors is None:
+            return lx.LU().compute(lu_state, vector, options)
+        x = local_solve(factors, vector, transpose.value)
+        return x, lx.RESULTS.successful, {}
+
+    def transpose(self, state, options):
+        factors, lu_state, transpose = state
+        if factors is None:
+            lu_state, options = lx.LU().transpose(lu_state, options)
+        return (factors, lu_state, eqxi.Static(not transpose.value)), {}
+
+    def conj(self, state, options):
+        return state, {}  # real
+
+    def assume_full_rank(self):
+        return True
+
+
+def _root_find_newton(operator):
+    """``(fn, solver, args)`` of the root find behind an implicit-adjoint operator, if it is
+    one of :class:`DampedNewton` with its own ``jacobian`` (optimistix passes the root find's
+    inputs ``(fn, solver, y0, args, ...)`` as the operator's arguments)."""
+    if not isinstance(operator, lx.JacobianLinearOperator):
+        return None
+    try:
+        _, _, inputs = operator.args
+        fn, solver, _, args = inputs[:4]
+    except (TypeError, ValueError):
+        return None
+    if not isinstance(solver, DampedNewton) or solver.jacobian is None:
+        return None
+    return fn, solver, args

@@ -1,0 +1,111 @@
+"""The Newton solver's pieces: transposed solves, the implicit adjoint's linear solves, chords.
+
+- The plain-JAX transposed LU solve equals numpy's solve with ``A^T``.
+- :func:`local_solve` with ``transpose`` is the transpose of the local solve.
+- The gradient of a root through ``optx.ImplicitAdjoint`` with the solver's own Jacobian
+  (:class:`SolverJacobianSolve`) equals the one with lineax's LU, which forms the Jacobian
+  by forward mode over every unknown; and the LU is not used. (The axle's gradients are
+  checked against central differences in ``test_optimize.py`` and the notebooks.)
+- Solves take chord steps, and reach the same solution.
+"""
+
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import numpy as np
+import optimistix as optx
+import pytest
+
+import jaxsusp
+from conftest import CONFIGS
+from jaxsusp._linalg import lu_factor, lu_solve_transposed
+from jaxsusp._rotation import left_jacobian_inverse
+from jaxsusp._solver import DampedNewton, Factors, SolverJacobianSolve, local_solve
+
+
+def test_plain_transposed_solve_matches_numpy():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(9, 9))
+    b = rng.normal(size=(9, 4))
+    lu, perm = lu_factor(jnp.asarray(A))
+    x = lu_solve_transposed(lu, perm, jnp.asarray(b))
+    np.testing.assert_allclose(np.asarray(x), np.linalg.solve(A.T, b), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("plain", [False, True])
+def test_local_solve_transpose_is_the_transpose(plain):
+    rng = np.random.default_rng(4)
+    nb, extra = 2, 3
+    n = 6 * nb + extra
+    J = jnp.asarray(rng.normal(size=(n, n)) + 4 * np.eye(n))
+    theta = jnp.asarray(rng.normal(size=(nb, 3)) * 0.3)
+    T = jax.vmap(left_jacobian_inverse)(theta)
+    if plain:
+        lu, piv = lu_factor(J)
+    else:
+        lu, piv = jax.scipy.linalg.lu_factor(J)
+    f = Factors(lu, piv, T, plain)
+    # The matrices of both solves, column by column.
+    eye = jnp.eye(n)
+    M = local_solve(f, eye)
+    Mt = local_solve(f, eye, transpose=True)
+    np.testing.assert_allclose(np.asarray(Mt), np.asarray(M).T, rtol=1e-11, atol=1e-12)
+
+
+def _toy_residual(y, args):
+    A, b = args
+    return A @ y + 0.1 * y**3 - b, None
+
+
+def _toy_jacobian(y, args):
+    return jax.jacfwd(lambda z: _toy_residual(z, args)[0])(y)
+
+
+def _toy_gradient(linear_solver):
+    """Gradient of a function of the root of ``A y + 0.1 y^3 = b`` (nine unknowns, the
+    first six those of one "body") with respect to ``A`` and ``b``."""
+    rng = np.random.default_rng(5)
+    A = jnp.asarray(rng.normal(size=(9, 9)) + 6 * np.eye(9))
+    b = jnp.asarray(rng.normal(size=9))
+
+    def out(args):
+        sol = optx.root_find(
+            _toy_residual,
+            DampedNewton(n_bodies=1, atol=1e-13, jacobian=_toy_jacobian),
+            jnp.zeros(9),
+            args=args,
+            has_aux=True,
+            adjoint=optx.ImplicitAdjoint(linear_solver=linear_solver),
+            max_steps=50,
+        )
+        return jnp.sum(jnp.sin(sol.value) * jnp.arange(1.0, 10.0))
+
+    return jax.grad(out)((A, b))
+
+
+def test_adjoint_solves_with_the_solvers_jacobian(monkeypatch):
+    """The implicit adjoint's solves use the Newton solver's own Jacobian (its factors, also
+    transposed for reverse mode) and give lineax LU's gradient; the LU is not called."""
+    theirs = _toy_gradient(lx.LU())
+
+    def refuse(*a, **k):
+        raise AssertionError("lineax.LU used for the adjoint")
+
+    with monkeypatch.context() as m:
+        m.setattr(lx.LU, "init", refuse)
+        ours = _toy_gradient(SolverJacobianSolve())
+    for o, t in zip(ours, theirs, strict=True):
+        np.testing.assert_allclose(np.asarray(o), np.asarray(t), rtol=1e-11, atol=1e-14)
+    assert float(jnp.max(jnp.abs(ours[1]))) > 1e-2
+
+
+def test_solves_take_chord_steps():
+    """From a nearby solution, Newton steps are followed by chord steps (each one residual
+    with the factors at hand), and the solution is the same as from design."""
+    model = jaxsusp.load(CONFIGS / "double_wishbone.toml")
+    a = jaxsusp.solve(model, (10.0, 10.0))
+    b = jaxsusp.solve(model, (12.5, 12.5), init=a)
+    ref = jaxsusp.solve(model, (12.5, 12.5))
+    assert bool(b.converged) and int(b.chords) >= 1 and int(b.steps) <= 2
+    assert float(b.residual) < 1e-12
+    np.testing.assert_allclose(np.asarray(b.poses.p), np.asarray(ref.poses.p), atol=1e-11)
