@@ -139,7 +139,7 @@ def bench_throughput(name, model, n_steps, batches, log, single=True) -> dict:
 
     def one(pts):
         res = _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
-        return res.values, res.C, res.converged
+        return res.values, res.C, res.converged, res.states.steps, res.states.chords
 
     pts0 = dict(model.points)
     if not single:
@@ -155,10 +155,19 @@ def bench_throughput(name, model, n_steps, batches, log, single=True) -> dict:
         "points_per_s": n_steps / t,
         "xla_mib": mem,
         "converged": ok,
+        **_iterations(res),
     }
     log(f"  {name}: one sweep of {n_steps}: {n_steps / t:8.0f} op/s (compile {tr + co:.0f} s)")
     batches_only(out, one, model, n_steps, batches, log, name)
     return out
+
+
+def _iterations(res):
+    """Mean factorisations (Newton steps) and chord residuals per operating point."""
+    return {
+        "newton_steps_per_point": float(np.mean(np.asarray(res[3], dtype=float))),
+        "chords_per_point": float(np.mean(np.asarray(res[4], dtype=float))),
+    }
 
 
 def batches_only(out, one, model, n_steps, batches, log, name):
@@ -174,6 +183,7 @@ def batches_only(out, one, model, n_steps, batches, log, name):
             "points_per_s": b * n_steps / t,
             "xla_mib": mem,
             "converged_fraction": conv,
+            **_iterations(res),
         }
         log(
             f"  {name}: vmap over {b:5d} designs: {b * n_steps / t:8.0f} op/s "
@@ -549,8 +559,8 @@ def markdown(results) -> str:
         f"JAX {m['jax']}, Python {m['python']} ({results['mode']} run, "
         f"{results['total_s'] / 60:.0f} min).",
         "",
-        "| template | unknowns | Jacobian directions | 1 sweep | vmap 1 | vmap 16 | vmap 256 "
-        "| vmap 1024 | compile (1 sweep / vmap) | XLA buffers (largest vmap) |",
+        "| template | unknowns | Newton steps / chords per point | 1 sweep | vmap 1 | vmap 16 "
+        "| vmap 256 | vmap 1024 | compile (1 sweep / vmap) | XLA buffers (largest vmap) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results["templates"].items():
@@ -563,8 +573,14 @@ def markdown(results) -> str:
         comp_1 = s1["trace_s"] + s1["compile_s"] if s1 else None
         comp_b = max(v["trace_s"] + v["compile_s"] for v in b.values())
         big = b[max(b, key=int)]
+        it = s1 if s1 and "newton_steps_per_point" in s1 else big
+        iters = (
+            f"{it['newton_steps_per_point']:.2f} / {it['chords_per_point']:.2f}"
+            if "newton_steps_per_point" in it
+            else f"({r['jacobian_colours']} directions)"
+        )
         lines.append(
-            f"| {name} | {r['unknowns']} | {r['jacobian_colours']} "
+            f"| {name} | {r['unknowns']} | {iters} "
             f"| {_f(s1 and s1['points_per_s'], '.0f')} | "
             + " | ".join(cells)
             + f" | {_f(comp_1, '.0f', ' s')} / {comp_b:.0f} s"

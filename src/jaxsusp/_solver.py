@@ -1,14 +1,20 @@
 """Newton's method with a backtracking line search, as an optimistix root finder.
 
 It plugs into ``optx.root_find`` so that the solution is differentiated with
-``optx.ImplicitAdjoint`` (the iterations are never differentiated).
+``optx.ImplicitAdjoint`` (the iterations are never differentiated); the adjoint's linear
+solves use the solver's own Jacobian (:class:`SolverJacobianSolve`).
 
-Each step factorises the Jacobian at the point it has just accepted, so the factors of the
-last step are those of the Jacobian at the solution: the compliance matrix and the next
-operating point of a sweep use them (``Factors``), and no second Jacobian or factorisation
-is formed per operating point. A solve started from a previous solution with that solution's
-factors takes its first step with them: along a continuation that first step is the tangent
-predictor (the Jacobian of the last point applied to the change of the drivers and loads).
+A step is a Newton step with the factors at hand (with a line search), then chord steps
+with the same factors (one residual each, kept while each cuts the merit norm by at least
+``chord_rate``), then the Jacobian at the point reached, factorised. The solve ends when the
+residual is below the tolerance: the factors of the last step are then those of the
+Jacobian at the solution, and the compliance matrix and the next operating point of a sweep
+use them (``Factors``), so no second Jacobian or factorisation is formed per operating
+point. With them a last Newton correction (no residual) takes the error from the order of
+the tolerance to the order of its square. A solve started from a previous solution with
+that solution's factors takes its first step with them: along a continuation that first
+step is the tangent predictor (the Jacobian of the last point applied to the change of the
+drivers and loads).
 
 The axle's unknowns are body increments ``(dp, theta)`` from the poses the solve starts at
 (``R = exp(theta) @ R_ref``), then multipliers and driver unknowns. A Jacobian at ``theta``
@@ -102,7 +108,8 @@ def _factorise(J):
 
 
 class DampedNewton(optx.AbstractRootFinder):
-    """Newton with backtracking on ``|f|^2``, keeping the factors of its last Jacobian.
+    """Newton with backtracking on ``|f|^2`` and chord steps, keeping the factors of its
+    last Jacobian.
 
     **Arguments:**
 
@@ -126,6 +133,11 @@ class DampedNewton(optx.AbstractRootFinder):
     - `refuse`: a boolean; where true the solver stops before its first step (the problem
       is known to be beyond what it resolves, e.g. rates float64 cannot hold together), so
       that the failure is immediate and identical for every member of a batch.
+    - `chords`: at most this many chord steps per step (residuals with the factors at hand,
+      after the Newton step); 0 gives plain damped Newton.
+    - `chord_rate`: a chord step is kept only if it cuts the merit norm ``|w f|`` by at
+      least this factor (0.25: a chord costs one residual, about a third of a Newton step
+      with its Jacobian and factorisation).
 
     ``options={"factors": Factors}`` starts from the factors of a previous solution (in its
     local coordinates, which are the ones this solve starts in); otherwise the Jacobian at
@@ -143,8 +155,8 @@ class DampedNewton(optx.AbstractRootFinder):
     tol_weights: Array | None = None
     refuse: Array | None = None
     local: bool = eqx.field(static=True, default=False)
-    chords: int = eqx.field(static=True, default=16)
-    chord_rate: float = eqx.field(static=True, default=0.8)
+    chords: int = eqx.field(static=True, default=8)
+    chord_rate: float = eqx.field(static=True, default=0.25)
 
     def _factors(self, fn, y, args):
         lu, piv = _factorise(self._jac(fn, y, args))
