@@ -97,8 +97,10 @@ def is_plain() -> bool:
 
 
 def solve(A, b):
-    """``A x = b`` (`b`: (n,) or (n, m))."""
-    if _PLAIN[0]:
+    """``A x = b`` (`b`: (n,) or (n, m)). Systems of up to 8 unknowns (e.g. the compliance
+    matrix's 3 x 3 driver block) are always solved in plain JAX: no LAPACK call that a batch
+    would split over the thread pool (see :func:`factor`)."""
+    if _PLAIN[0] or A.shape[-1] <= 8:
         return lu_solve(*lu_factor(A), b)
     return jnp.linalg.solve(A, b)
 
@@ -110,11 +112,32 @@ def newton_solve(J, f):
     return jax.scipy.linalg.lu_solve(jax.scipy.linalg.lu_factor(J), f)
 
 
+@jax.custom_batching.custom_vmap
+def _lapack_lu(A):
+    return jax.scipy.linalg.lu_factor(A)
+
+
+@_lapack_lu.def_vmap
+def _lapack_lu_vmap(axis_size, in_batched, A):
+    # Batched, jaxlib's LAPACK LU splits the batch over XLA's intra-op thread pool from a
+    # thread of that pool and waits for the pieces; two such LUs running at once (XLA runs
+    # independent operations concurrently) can leave every pool thread waiting, and the
+    # process hangs (seen on one CPU device under `vmap` over 1024 designs, as on several
+    # devices). One LU per matrix in a loop is as fast (measured: 63 against 72 us per
+    # 100 x 100 matrix at 64 designs, 106 against 96 at 1024) and never splits.
+    (batched,) = in_batched
+    if not batched:
+        return _lapack_lu(A), (False, False)
+    return jax.lax.map(_lapack_lu, A), (True, True)
+
+
 def factor(A):
-    """LU factors of ``A`` for :func:`factor_solve` (LAPACK or plain JAX, as :func:`solve`)."""
+    """LU factors of ``A`` for :func:`factor_solve` (LAPACK or plain JAX, as :func:`solve`).
+    Not differentiable (the factors are the solver's; their users stop gradients)."""
+    A = jax.lax.stop_gradient(A)
     if _PLAIN[0]:
         return lu_factor(A)
-    return jax.scipy.linalg.lu_factor(A)
+    return _lapack_lu(A)
 
 
 def factor_solve(factors, b, transpose: bool = False, plain: bool | None = None):
