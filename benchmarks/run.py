@@ -313,6 +313,7 @@ def _state(model, ref, y, drivers, loads):
         result=jnp.array(0),
         residual=jnp.zeros(()),
         steps=jnp.zeros((), int),
+        chords=jnp.zeros((), int),
     )
 
 
