@@ -102,11 +102,6 @@ def _where(pred, new, old):
     return jax.tree_util.tree_map(lambda a, b: jnp.where(pred, a, b), new, old)
 
 
-def _factorise(J):
-    lu, piv = factor(J)
-    return lu, piv
-
-
 class DampedNewton(optx.AbstractRootFinder):
     """Newton with backtracking on ``|f|^2`` and chord steps, keeping the factors of its
     last Jacobian.
@@ -159,7 +154,7 @@ class DampedNewton(optx.AbstractRootFinder):
     chord_rate: float = eqx.field(static=True, default=0.25)
 
     def _factors(self, fn, y, args):
-        lu, piv = _factorise(self._jac(fn, y, args))
+        lu, piv = factor(self._jac(fn, y, args))
         nb = self.n_bodies
         if self.local:
             theta = y[: 6 * nb].reshape(nb, 6)[:, 3:]
