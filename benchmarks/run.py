@@ -472,10 +472,14 @@ def main(argv=None) -> int:
         model = jaxsusp.load(ROOT / "configs" / f"{name}.toml")
         r = {
             "bodies": model.n_bodies,
-            "unknowns": 6 * model.n_bodies + E.n_joint_eqs(model) + 3,
+            "unknowns": E.n_unknowns(model),
+            "unknowns_full": 6 * model.n_bodies + E.n_joint_eqs(model) + 3,
             "jacobian_colours": n_colours(model),
         }
-        log(f"{name}: {r['unknowns']} unknowns, Jacobian in {r['jacobian_colours']} directions")
+        log(
+            f"{name}: {r['unknowns']} unknowns (reduced coordinates; {r['unknowns_full']} in the "
+            f"full formulation, whose Jacobian takes {r['jacobian_colours']} directions)"
+        )
         r["throughput"] = bench_throughput(name, model, steps, batches, log, single=not small)
         if not small:
             r["compliance"] = bench_compliance(name, model, steps, log)
@@ -580,8 +584,13 @@ def markdown(results) -> str:
             if "newton_steps_per_point" in it
             else f"({r['jacobian_colours']} directions)"
         )
+        unknowns = (
+            f"{r['unknowns']} (full {r['unknowns_full']})"
+            if "unknowns_full" in r
+            else r["unknowns"]
+        )
         lines.append(
-            f"| {name} | {r['unknowns']} | {iters} "
+            f"| {name} | {unknowns} | {iters} "
             f"| {_f(s1 and s1['points_per_s'], '.0f')} | "
             + " | ".join(cells)
             + f" | {_f(comp_1, '.0f', ' s')} / {comp_b:.0f} s"

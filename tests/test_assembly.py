@@ -81,16 +81,21 @@ def test_newton_factors_apply_the_solve_jacobian():
     ``(T^T J_local T)^-1`` (``T = J_l(theta)`` of every body, ``DampedNewton(local=True)``):
     the solve's Jacobian up to terms proportional to the residual's forces. Checked: that
     identity at rotation increments of a few degrees, and equality with the exact inverse
-    of the solve's Jacobian where the increments are zero."""
+    of the solve's Jacobian where the increments are zero. In the solver's layout (reduced
+    coordinates, the bodies' rotations first, :mod:`jaxsusp._reduced`)."""
+    from jaxsusp._reduced import tree_of
     from jaxsusp._rotation import left_jacobian
     from jaxsusp._solver import DampedNewton, local_solve
 
     model = _model("multilink_front.toml")
-    (st, y0, nq), *_ = _states(model)
-    nb = model.n_bodies
+    (st, _, _), *_ = _states(model)
+    y0 = E._initial_reduced(model, st)
+    nb, nz = model.n_bodies, tree_of(model).nz
     args = (model, st.poses, st.drivers, st.loads)
-    newton = DampedNewton(n_bodies=nb, jacobian=E._newton_jacobian, local=True)
-    f = lambda z, a: (E._residual_solve(z, a), None)  # noqa: E731
+    newton = DampedNewton(
+        n_bodies=nb, rotations_first=True, n_motion=nz, jacobian=E._newton_jacobian, local=True
+    )
+    f = lambda z, a: (E._residual_reduced(z, a), None)  # noqa: E731
     r = jax.random.normal(jax.random.PRNGKey(3), y0.shape)
     # Zero increments: the exact Jacobian.
     factors = jax.jit(lambda y: newton._factors(f, y, args))
@@ -98,11 +103,11 @@ def test_newton_factors_apply_the_solve_jacobian():
     J = jax.jacfwd(lambda z: f(z, args)[0])(y0)
     np.testing.assert_allclose(x, jnp.linalg.solve(J, r), rtol=1e-10, atol=0)
     # Turned bodies: T^T J_local T.
-    y = y0.at[:nq].add(0.05 * jax.random.normal(jax.random.PRNGKey(4), (nq,)))
+    y = y0.at[:nz].add(0.05 * jax.random.normal(jax.random.PRNGKey(4), (nz,)))
     JL = jax.jit(E.solve_jacobian(*args))(y)
-    T = jax.vmap(left_jacobian)(y[:nq].reshape(nb, 6)[:, 3:])
+    T = jax.vmap(left_jacobian)(y[: 3 * nb].reshape(nb, 3))
     M = jnp.eye(y.shape[0])
     for b in range(nb):
-        M = M.at[6 * b + 3 : 6 * b + 6, 6 * b + 3 : 6 * b + 6].set(T[b])
+        M = M.at[3 * b : 3 * b + 3, 3 * b : 3 * b + 3].set(T[b])
     x = local_solve(factors(y), r)
     np.testing.assert_allclose(x, jnp.linalg.solve(M.T @ JL @ M, r), rtol=1e-10, atol=0)

@@ -21,13 +21,25 @@ from jaxtyping import Array, Float
 from ._equilibrium import F0, State, local_jacobian
 from ._linalg import solve, with_model_linalg
 from ._model import Model
+from ._reduced import tree_of
 from ._solver import Factors, local_solve
 
 
 def _dof_rows(model: Model):
+    """The DOFs' rows in the full layout (6 per body)."""
     rows = []
     for body in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
         rows.extend(range(6 * body, 6 * body + 6))
+    return jnp.array(rows)
+
+
+def _dof_unknowns(model: Model):
+    """The DOFs' rows among the solver's unknowns (reduced coordinates: the carriers and
+    the rack are roots of the tree, so their coordinates are unknowns of their own)."""
+    tree = tree_of(model)
+    rows = []
+    for body in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
+        rows.extend(tree.dof(body))
     return jnp.array(rows)
 
 
@@ -35,8 +47,9 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
     """Jacobian of the released residual at the state (scaled units): the leading block of
     the solver's Jacobian in the local coordinates there (rows and columns of the bodies and
     joints; the driver unknowns are what the released residual holds fixed)."""
-    m = 6 * model.n_bodies + state.lam.shape[0]
-    return local_jacobian(model, state)[:m, :m]
+    J = local_jacobian(model, state)
+    m = J.shape[0] - 3
+    return J[:m, :m]
 
 
 @eqx.filter_jit
@@ -44,7 +57,7 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
 def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
     A = tangent(model, state)
-    rows = _dof_rows(model)
+    rows = _dof_unknowns(model)
     E = jnp.zeros((A.shape[0], 18)).at[rows, jnp.arange(18)].set(1.0)
     X = solve(A, E)
     return -X[rows, :] / F0
@@ -82,7 +95,7 @@ def compliance_from_factors(model: Model, state: State, factors: Factors):
     """
     n = factors.lu.shape[0]
     m = n - 3
-    rows = _dof_rows(model)
+    rows = _dof_unknowns(model)
     rhs = jnp.zeros((n, 21)).at[rows, jnp.arange(18)].set(1.0)
     rhs = rhs.at[m + jnp.arange(3), 18 + jnp.arange(3)].set(1.0)
     X = _inverse_apply(model, state, jax.lax.stop_gradient(factors), rhs)

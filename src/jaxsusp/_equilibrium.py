@@ -1,6 +1,7 @@
 """Static equilibrium of the axle, solved with optimistix and its implicit adjoint.
 
-Unknowns (the solver's vector ``y``), with their internal scaling:
+The full formulation (every body free, every joint with its multipliers), with its internal
+scaling:
 
 - per body, a position increment ``dp`` (m) and a rotation increment ``theta`` (rad,
   global axes), so a pose is ``p = p_ref + dp``, ``R = exp(theta) @ R_ref``;
@@ -10,14 +11,24 @@ Unknowns (the solver's vector ``y``), with their internal scaling:
   centre: the jack's, or the tyre's when the wheel has a tyre rate;
 - the held steering-wheel angle (rad).
 
-Rows of the residual: generalized forces divided by ``F0`` (6 per body), joint equations
-(m, angles times 1 m), one vertical driver row per wheel and one steering driver row. The
-driver rows choose, by 0/1 weights held as data (so one compiled solver serves every load
-case): wheel height (``z_wc - z_0``; with a tyre, the pad height ``z_wc - z_0 + F_up/k_t``)
-or vertical force; rack travel or steering-wheel angle. Convergence is ``max|w f| < 1e-12``:
-forces within 1e-7 N (or, with rates above 2e7 N/m, within what float64 resolves of the
-stiffest element's force, ``k_max * 5e-15 m``, at most 0.1 N: rates above 2e13 N/m do not
-converge), joints and drivers within 1e-12 m. The line
+Rows of the residual (:func:`_residual_solve`): generalized forces divided by ``F0`` (6 per
+body), joint equations (m, angles times 1 m), one vertical driver row per wheel and one
+steering driver row. The driver rows choose, by 0/1 weights held as data (so one compiled
+solver serves every load case): wheel height (``z_wc - z_0``; with a tyre, the pad height
+``z_wc - z_0 + F_up/k_t``) or vertical force; rack travel or steering-wheel angle.
+
+The solver works in reduced coordinates (:mod:`jaxsusp._reduced`): a body hung on a ball
+joint has only its rotation as unknown, its position follows from the joint, and the joint
+has no multipliers (the five-link axle: 52 unknowns instead of 100). Its residual
+(:func:`_residual_reduced`) is the full one of the model without those joints, the
+generalized forces mapped by virtual work; its roots are the full system's, and the
+eliminated joints' multipliers are recovered after the solve (``State.lam`` is in the full
+order). The full formulation stays as the independent reference of the tests and the
+SciPy baseline of the benchmarks.
+
+Convergence is ``max|w f| < 1e-12``: forces within 1e-7 N (or, with rates above 2e7 N/m,
+within what float64 resolves of the stiffest element's force, ``k_max * 5e-15 m``, at most
+0.1 N: rates above 2e13 N/m do not converge), joints and drivers within 1e-12 m. The line
 search weighs the force rows by ``K0 / k_max`` so that a stiff axle's Newton steps are not
 rejected (:func:`_row_weights`).
 
@@ -28,7 +39,7 @@ Jacobian at the solution (``_solver.Factors``): a sweep forms the compliance mat
 iteration with them (the tangent predictor), so each operating point costs one Jacobian and
 one factorisation per Newton step and nothing more. That Jacobian is assembled from the
 elements' and joints' closed-form blocks in the local coordinates at the iterate
-(:mod:`jaxsusp._assembly`, :func:`solve_jacobian`).
+(:mod:`jaxsusp._assembly`) and reduced (:func:`reduced_local`).
 """
 
 from __future__ import annotations
@@ -36,10 +47,12 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 from jaxtyping import Array, Float, Int
 
 from . import _assembly as assembly
+from . import _reduced as reduced
 from ._linalg import factor, is_plain, with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
@@ -281,12 +294,107 @@ def residual_released(model: Model, state: State, y):
 
 
 def _initial_guess(model: Model, init: State | None):
+    """The full layout's unknowns at `init` (zero increments), or at design."""
     nq = 6 * model.n_bodies
     if init is None:
         return jnp.zeros(nq + n_joint_eqs(model) + 3)
     return jnp.concatenate(
         [jnp.zeros(nq), init.lam / K0, init.vertical_force / F0, jnp.reshape(init.phi_sw, (1,))]
     )
+
+
+# --------------------------------------------------------------------------- the solver's
+# unknowns: reduced coordinates (:mod:`jaxsusp._reduced`)
+
+
+def _equation_order(joints) -> list:
+    """Indices into `joints` in the order of their equations (batched kinds first)."""
+    groups, rest = grouped(joints, BATCHED_JOINTS)
+    pos = {id(j): k for k, j in enumerate(joints)}
+    return [pos[id(j)] for j in [j for _, js in groups for j in js] + rest]
+
+
+def _equation_index(model: Model):
+    """``(kept, eliminated)``: the full joint-equation indices (``State.lam``) of the trimmed
+    model's equations, in its order, and of each eliminated ball joint's three."""
+    tree = reduced.tree_of(model)
+    joints = model.joints
+    first, k = {}, 0
+    for n in _equation_order(joints):
+        first[n] = k
+        k += joints[n].size()
+    kept_joints = [joints[n] for n in tree.kept]
+    kept = [
+        first[tree.kept[n]] + e
+        for n in _equation_order(kept_joints)
+        for e in range(kept_joints[n].size())
+    ]
+    elim = [[first[n] + e for e in range(3)] for n, _, _ in tree.eliminated]
+    return np.asarray(kept, int), np.asarray(elim, int).reshape(-1, 3)
+
+
+def n_unknowns(model: Model) -> int:
+    """The solver's unknowns: reduced motions, kept multipliers, three driver unknowns."""
+    return reduced.tree_of(model).nz + n_joint_eqs(reduced.trimmed(model)) + 3
+
+
+def _unpack_reduced(model: Model, y):
+    nz = reduced.tree_of(model).nz
+    nj = n_joint_eqs(reduced.trimmed(model))
+    return y[:nz], y[nz : nz + nj] * K0, y[nz + nj : nz + nj + 2] * F0, y[nz + nj + 2]
+
+
+def _initial_reduced(model: Model, init: State | None):
+    """The solver's unknowns at `init` (zero increments), or at design."""
+    if init is None:
+        return jnp.zeros(n_unknowns(model))
+    kept, _ = _equation_index(model)
+    nz = reduced.tree_of(model).nz
+    return jnp.concatenate(
+        [
+            jnp.zeros(nz, init.lam.dtype),
+            init.lam[kept] / K0,
+            init.vertical_force / F0,
+            jnp.reshape(init.phi_sw, (1,)),
+        ]
+    )
+
+
+def _residual_reduced(y, args):
+    """The solver's residual in reduced coordinates: the full residual of the trimmed model
+    (:func:`_residual_solve`) at the bodies' increments, its generalized forces mapped by
+    the transpose of the increments' Jacobian (virtual work)."""
+    model, ref, drivers, loads = args
+    nz = reduced.tree_of(model).nz
+    dq, vjp = jax.vjp(lambda z: reduced.increments(model, ref, z), y[:nz])
+    args = (reduced.trimmed(model), ref, drivers, loads)
+    f = _residual_solve(jnp.concatenate([dq, y[nz:]]), args)
+    nq = dq.shape[0]
+    (fz,) = vjp(f[:nq])
+    return jnp.concatenate([fz, f[nq:]])
+
+
+def _full_multipliers(model: Model, poses: Poses, lam_kept, up, phi, loads: Loads):
+    """``State.lam`` (N, full order): the kept joints' multipliers, and the eliminated ball
+    joints' from the forces on their children at the solution."""
+    trim = reduced.trimmed(model)
+    nq = 6 * model.n_bodies
+    Q, *_ = generalized_forces(trim, poses, jnp.zeros(nq), lam_kept, up, phi, loads)
+    kept, elim = _equation_index(model)
+    lam = jnp.zeros(n_joint_eqs(model), lam_kept.dtype).at[kept].set(lam_kept)
+    if elim.shape[0]:
+        lam = lam.at[elim.reshape(-1)].set(reduced.eliminated_multipliers(model, Q).reshape(-1))
+    return lam
+
+
+def reduced_local(model: Model, poses: Poses, drivers: Drivers, loads: Loads, rest):
+    """The solver's Jacobian in the local coordinates at `poses` (zero increments; ``rest``
+    the kept multipliers and driver unknowns): the trimmed model's assembled Jacobian,
+    reduced (:func:`jaxsusp._reduced.reduce_jacobian`)."""
+    nq = 6 * model.n_bodies
+    fn = assembly.assembled(reduced.trimmed(model), poses, drivers, loads, closed_form=True)
+    f, J = fn(jnp.concatenate([jnp.zeros((nq,), rest.dtype), rest]))
+    return reduced.reduce_jacobian(model, poses, f, J)
 
 
 def max_rate(model: Model):
@@ -336,8 +444,8 @@ def _row_weights(model: Model):
       is lost in the stiff one's rounding): such a solve stops before its first Newton step
       as not converged, and :func:`diagnose` says why.
     """
-    nq = 6 * model.n_bodies
-    n = nq + n_joint_eqs(model) + 3
+    nq = reduced.tree_of(model).nz
+    n = n_unknowns(model)
     k = max_rate(model)
     merit = jnp.ones(n).at[:nq].set(K0 / k)
     floor = k * RESOLVED_MOTION / (ATOL * F0)
@@ -347,20 +455,22 @@ def _row_weights(model: Model):
 
 
 def local_jacobian(model: Model, state: State):
-    """The solver's Jacobian (rows and columns of ``_residual_solve``) in the local
-    coordinates at ``state`` (increments from its poses, multipliers, driver unknowns)."""
-    y0 = _initial_guess(model, state)
-    return assembly.local(model, state.poses, state.drivers, state.loads)(y0[6 * model.n_bodies :])
+    """The solver's Jacobian (rows and columns of ``_residual_reduced``) in the local
+    coordinates at ``state`` (increments from its poses, kept multipliers, driver
+    unknowns)."""
+    y0 = _initial_reduced(model, state)
+    nz = reduced.tree_of(model).nz
+    return reduced_local(model, state.poses, state.drivers, state.loads, y0[nz:])
 
 
 def solve_jacobian(model: Model, ref: Poses, drivers: Drivers, loads: Loads):
     """``J(y)`` for the Newton steps: the Jacobian in the local coordinates at the iterate's
-    poses, assembled from closed-form blocks (:func:`jaxsusp._assembly.local`); the solver
-    turns it into the solve's coordinates (``DampedNewton(local=True)``)."""
-    nq = 6 * model.n_bodies
+    poses, assembled from closed-form blocks and reduced (:func:`reduced_local`); the
+    solver turns it into the solve's coordinates (``DampedNewton(local=True)``)."""
+    nz = reduced.tree_of(model).nz
 
     def jac(y):
-        return assembly.local(model, compose(ref, y[:nq]), drivers, loads)(y[nq:])
+        return reduced_local(model, reduced.poses(model, ref, y[:nz]), drivers, loads, y[nz:])
 
     return jac
 
@@ -379,12 +489,15 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
     it in its local coordinates. `factors`: a previous solution's, for the first step (the
     tangent predictor along a continuation), or ``None``."""
     ref = model.design_poses() if init is None else init.poses
-    y0 = _initial_guess(model, init)
+    y0 = _initial_reduced(model, init)
     merit_w, tol_w = _row_weights(model)
+    tree = reduced.tree_of(model)
     sol = optx.root_find(
-        _residual_solve,
+        _residual_reduced,
         DampedNewton(
             n_bodies=model.n_bodies,
+            rotations_first=True,
+            n_motion=tree.nz,
             atol=ATOL,
             jacobian=_newton_jacobian,
             weights=merit_w,
@@ -399,7 +512,8 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
         max_steps=max_steps,
         throw=False,
     )
-    dq, lam, up, phi = _unpack(model, sol.value)
+    z, lam_kept, up, phi = _unpack_reduced(model, sol.value)
+    poses = reduced.poses(model, ref, z)
     # The solver's last residual (at the returned y, weighed as in the convergence test),
     # without evaluating the residual again.
     res = jnp.max(jnp.abs(sol.state.f * tol_w))
@@ -407,8 +521,8 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
         jnp.isfinite(res) & (res < 10 * ATOL), sol.result, optx.RESULTS.nonlinear_divergence
     )
     state = State(
-        poses=compose(ref, dq),
-        lam=lam,
+        poses=poses,
+        lam=_full_multipliers(model, poses, lam_kept, up, phi, loads),
         vertical_force=up,
         phi_sw=phi,
         drivers=drivers,
@@ -423,11 +537,12 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
 
 def start_factors(model: Model, drivers: Drivers, loads: Loads) -> Factors:
     """Factors of the solver's Jacobian at the design configuration (a sweep's first start)."""
-    y0 = _initial_guess(model, None)
-    J = assembly.local(model, model.design_poses(), drivers, loads)(y0[6 * model.n_bodies :])
+    y0 = _initial_reduced(model, None)
+    nz = reduced.tree_of(model).nz
+    J = reduced_local(model, model.design_poses(), drivers, loads, y0[nz:])
     lu, piv = factor(J)
     eye = jnp.broadcast_to(jnp.eye(3, dtype=lu.dtype), (model.n_bodies, 3, 3))
-    return jax.lax.stop_gradient(Factors(lu, piv, eye, is_plain()))
+    return jax.lax.stop_gradient(Factors(lu, piv, eye, is_plain(), rotations_first=True))
 
 
 def _solve(model, drivers, loads, init, max_steps):

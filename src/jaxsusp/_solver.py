@@ -57,16 +57,27 @@ class Factors(eqx.Module):
     piv: Array
     T: Float[Array, "nb 3 3"]
     plain: bool = eqx.field(static=True, default=False)  # made in plain JAX (`_linalg`)
+    rotations_first: bool = eqx.field(static=True, default=False)  # the unknowns' layout
 
 
-def _rotate(T, x, transpose: bool):
+def rotations(y, n_bodies: int, rotations_first: bool):
+    """The bodies' rotation increments ``(nb, 3, ...)`` in ``y``: the first ``3 nb`` entries
+    (reduced layout, :mod:`jaxsusp._reduced`) or entries 3-5 of each body's six."""
+    if rotations_first:
+        return y[: 3 * n_bodies].reshape((n_bodies, 3) + y.shape[1:])
+    return y[: 6 * n_bodies].reshape((n_bodies, 6) + y.shape[1:])[:, 3:]
+
+
+def _rotate(T, x, transpose: bool, rotations_first: bool):
     """Apply ``T`` (or ``T^T``) to the rotational entries of every body in ``x`` ((n,) or
-    (n, m)); multipliers and driver unknowns are left as they are."""
+    (n, m)); translations, multipliers and driver unknowns are left as they are."""
     nb = T.shape[0]
+    spec = "bji,bj...->bi..." if transpose else "bij,bj...->bi..."
+    rot = jnp.einsum(spec, T, rotations(x, nb, rotations_first))
+    if rotations_first:
+        return jnp.concatenate([rot.reshape((3 * nb,) + x.shape[1:]), x[3 * nb :]])
     nq = 6 * nb
     q = x[:nq].reshape((nb, 2, 3) + x.shape[1:])
-    spec = "bji,bj...->bi..." if transpose else "bij,bj...->bi..."
-    rot = jnp.einsum(spec, T, q[:, 1])
     q = jnp.stack([q[:, 0], rot], axis=1).reshape((nq,) + x.shape[1:])
     return jnp.concatenate([q, x[nq:]])
 
@@ -75,8 +86,9 @@ def local_solve(factors: Factors, r, transpose: bool = False):
     """``J_local^-1 r`` from the factors (``T J^-1 T^T r``), or with ``transpose`` the
     transposed solve ``J_local^-T r`` (``T J^-T T^T r``)."""
     lu = (factors.lu, factors.piv)
-    x = factor_solve(lu, _rotate(factors.T, r, True), transpose, plain=factors.plain)
-    return _rotate(factors.T, x, transpose=False)
+    first = factors.rotations_first
+    x = factor_solve(lu, _rotate(factors.T, r, True, first), transpose, plain=factors.plain)
+    return _rotate(factors.T, x, False, first)
 
 
 def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
@@ -84,9 +96,9 @@ def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
     ``T = J_l(theta) T_step`` (``T_step`` is I for factors of ``f``'s Jacobian formed in this
     solve, ``J_l(theta)^-1`` for local ones, and a previous solution's ``T`` when the solve
     took no step, where ``theta = 0``)."""
-    theta = jax.lax.stop_gradient(y[: 6 * n_bodies]).reshape(n_bodies, 6)[:, 3:]
+    theta = rotations(jax.lax.stop_gradient(y), n_bodies, factors.rotations_first)
     T = jax.vmap(left_jacobian)(theta) @ factors.T
-    return Factors(factors.lu, factors.piv, T, factors.plain)
+    return Factors(factors.lu, factors.piv, T, factors.plain, factors.rotations_first)
 
 
 class _NewtonState(eqx.Module):
@@ -109,6 +121,11 @@ class DampedNewton(optx.AbstractRootFinder):
     **Arguments:**
 
     - `n_bodies`: bodies of the axle (the first ``6 n_bodies`` unknowns are their increments).
+    - `rotations_first`: the layout of the reduced coordinates instead: the first
+      ``3 n_bodies`` unknowns are the bodies' rotations, then come translations
+      (:mod:`jaxsusp._reduced`).
+    - `n_motion`: the number of motion unknowns (rotations and translations; the step cap
+      applies to them), ``6 n_bodies`` by default.
     - `atol`: convergence when ``max|f| < atol`` (``f`` is the scaled residual).
     - `rtol`: kept for the optimistix interface; unused (no relative test on ``f = 0``).
     - `ladder`: number of halvings tried by the line search.
@@ -140,6 +157,8 @@ class DampedNewton(optx.AbstractRootFinder):
     """
 
     n_bodies: int = eqx.field(static=True)
+    rotations_first: bool = eqx.field(static=True, default=False)
+    n_motion: int | None = eqx.field(static=True, default=None)
     rtol: float = 0.0
     atol: float = 1e-10
     norm: Any = optx.max_norm
@@ -157,11 +176,12 @@ class DampedNewton(optx.AbstractRootFinder):
         lu, piv = factor(self._jac(fn, y, args))
         nb = self.n_bodies
         if self.local:
-            theta = y[: 6 * nb].reshape(nb, 6)[:, 3:]
+            theta = rotations(y, nb, self.rotations_first)
             T = jax.vmap(left_jacobian_inverse)(theta)
         else:
             T = jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (nb, 3, 3))
-        return jax.lax.stop_gradient(Factors(lu, piv, T, is_plain()))
+        factors = Factors(lu, piv, T, is_plain(), self.rotations_first)
+        return jax.lax.stop_gradient(factors)
 
     def _merit_norm(self, f):
         return f if self.weights is None else f * self.weights
@@ -177,7 +197,8 @@ class DampedNewton(optx.AbstractRootFinder):
         # Newton step can be huge; the cap keeps iterates physical. Multipliers and driver
         # forces are not capped: the residual is linear in them, and capping them in a
         # heavily loaded axle (tens of kN in the joints) only slows Newton down.
-        size = jnp.max(jnp.abs(diff[: 6 * self.n_bodies]))
+        n = 6 * self.n_bodies if self.n_motion is None else self.n_motion
+        size = jnp.max(jnp.abs(diff[:n]))
         return diff * jnp.where(size > self.max_step, self.max_step / size, 1.0)
 
     def _tol_norm(self, f):

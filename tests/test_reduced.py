@@ -1,0 +1,81 @@
+"""Reduced coordinates (:mod:`jaxsusp._reduced`): bodies hung on ball joints.
+
+Checked against the full formulation (every body free, every ball joint with its
+multipliers, :func:`jaxsusp._equilibrium._residual_solve`), which stays in the code as the
+independent second method:
+
+- the unknowns counted per template (the five-link axle: 52 instead of 100);
+- the reduced Jacobian in closed form (the trimmed model's assembled blocks, mapped, plus
+  the forces times the positions' second derivatives) equals ``jax.jacfwd`` of the reduced
+  residual at states far from equilibrium, with random multipliers and loads;
+- at a loaded solution of the reduced system, the full residual with the recovered
+  multipliers of the eliminated ball joints (their joint forces) is zero.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxsusp
+from helpers import load_named
+from jaxsusp import _equilibrium as E
+from jaxsusp import _reduced as R
+from jaxsusp._loadcases import _design_state
+from make_core_reference import SHIPPED
+from test_assembly import CHRONO, LOADS
+
+
+def test_unknowns_per_template():
+    counts = {}
+    for name in SHIPPED:
+        model = load_named(name)
+        full = 6 * model.n_bodies + E.n_joint_eqs(model) + 3
+        counts[name] = (full, E.n_unknowns(model))
+        tree = R.tree_of(model)
+        # the carriers and the rack are roots: the compliance matrix reads their coordinates
+        for b in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
+            assert tree.parent[b] == R.ROOT
+    assert counts == {
+        "double_wishbone.toml": (88, 52),
+        "macpherson.toml": (92, 68),
+        "multilink_front.toml": (100, 52),
+    }
+
+
+@pytest.mark.parametrize("name", SHIPPED + CHRONO)
+def test_reduced_jacobian_equals_jacfwd(name):
+    model = load_named(name)
+    st = _design_state(model)
+    lam = jax.random.normal(jax.random.PRNGKey(1), st.lam.shape) * 1e3
+    st = eqx.tree_at(lambda s: (s.lam, s.loads), st, (lam, LOADS))
+    y0 = E._initial_reduced(model, st)
+    nz = R.tree_of(model).nz
+
+    @eqx.filter_jit
+    def both(model, st, y):
+        # In the local coordinates at the poses that y reaches (ball joints closed).
+        poses = R.poses(model, st.poses, y[:nz])
+        args = (model, poses, st.drivers, st.loads)
+        yl = jnp.concatenate([jnp.zeros(nz), y[nz:]])
+        J = E.reduced_local(model, poses, st.drivers, st.loads, y[nz:])
+        return jax.jacfwd(E._residual_reduced)(yl, args), J
+
+    for k in range(2):
+        y = y0 + 0.06 * k * jax.random.normal(jax.random.PRNGKey(k), y0.shape)
+        Jr, J = both(model, st, y)
+        np.testing.assert_allclose(J, Jr, rtol=0, atol=1e-13 * np.abs(Jr).max())
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_recovered_multipliers_balance_the_full_residual(name):
+    model = load_named(name)
+    loads = jaxsusp.Loads(contact_force=[[2500.0, 3000.0, 0.0], [1800.0, -2000.0, 0.0]])
+    st = jaxsusp.solve(model, (25.0, -15.0), 4.0, loads=loads)
+    y = E._initial_guess(model, st)  # the full layout, State.lam as the multipliers
+    f = E._residual_solve(y, (model, st.poses, st.drivers, st.loads))
+    assert float(jnp.max(jnp.abs(f))) < 1e-11
+    # the ball joints carry kN here: the recovered multipliers are not trivially zero
+    _, elim = E._equation_index(model)
+    assert float(jnp.max(jnp.abs(st.lam[elim]))) > 1e3
