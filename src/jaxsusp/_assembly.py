@@ -173,6 +173,62 @@ def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
     return fn
 
 
+def assembled_reduced(model, poses: Poses, drivers, loads):
+    """``jac(rest) -> J``: the solver's Jacobian in reduced coordinates
+    (:mod:`jaxsusp._reduced`) in the local coordinates at `poses` (zero increments; ``rest``
+    the kept multipliers and the driver unknowns), assembled block by block.
+
+    The pieces are those of the model without the eliminated ball joints, in the full
+    layout. Each item's block ``B`` over its full unknowns is mapped by its own rows of
+    ``T = d dq / dz``, ``T_item^T B T_item``, to the few reduced unknowns its bodies move with,
+    and only those blocks are scattered (with the forces times the positions' second
+    derivatives, ``H``, from the assembled full forces). ``poses`` must close the eliminated
+    joints (they come from :func:`jaxsusp._reduced.poses`)."""
+    from . import _reduced as reduced
+
+    trim = reduced.trimmed(model)
+    groups, n, m = _groups(trim, poses, drivers, loads)
+    tree = reduced.tree_of(model)
+    nq = 6 * model.n_bodies
+    nr = tree.nz + n - nq
+    maps = [reduced.reduced_columns(model, n, g.cols) for g in groups]
+    rows = np.concatenate(
+        [np.broadcast_to(rc[:, :, None], rc.shape + rc.shape[1:]).ravel() for rc, _ in maps]
+    )
+    cols = np.concatenate(
+        [np.broadcast_to(rc[:, None, :], rc.shape + rc.shape[1:]).ravel() for rc, _ in maps]
+    )
+    frows = np.concatenate([g.rows.ravel() for g in groups])
+
+    def jac(rest):
+        y_ext = jnp.concatenate([jnp.zeros((nq,), rest.dtype), rest, jnp.zeros((1,), rest.dtype)])
+        values = reduced.tangent_values(model, poses)
+        outs, blocks = [], []
+        for g, (_, idx) in zip(groups, maps, strict=True):
+            Y = y_ext[g.cols]
+            if g.block is not None:
+                out, dF = g.block(Y)
+            else:
+                c = Y.shape[1]
+                out, lin = jax.linearize(g.fn, Y)
+                seeds = jnp.broadcast_to(jnp.eye(c, dtype=Y.dtype)[:, None, :], (c,) + Y.shape)
+                dF = jnp.moveaxis(jax.vmap(lin)(seeds), 0, 2)  # (items, r, c)
+            Tg = values[idx]  # (items, c, w)
+            outs.append(out.ravel())
+            blocks.append(jnp.einsum("kaw,kab,kbv->kwv", Tg, dF, Tg).ravel())
+        vals = jnp.concatenate(blocks)
+        r, c = rows, cols
+        f = jnp.zeros((m + 1,), rest.dtype).at[frows].add(jnp.concatenate(outs))
+        hess = reduced.hessian_blocks(model, poses, f[:nq])
+        if hess is not None:
+            r, c = np.concatenate([r, hess[0]]), np.concatenate([c, hess[1]])
+            vals = jnp.concatenate([vals, hess[2]])
+        J = jnp.zeros((nr + 1, nr + 1), rest.dtype).at[r, c].add(vals)
+        return J[:nr, :nr]
+
+    return jac
+
+
 def local(model, poses: Poses, drivers, loads):
     """``J(rest)``: the solver's Jacobian in the local coordinates at `poses` (zero pose
     increments; ``rest`` the multipliers and driver unknowns, ``y[6 nb:]``), assembled from

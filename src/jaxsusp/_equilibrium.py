@@ -39,7 +39,8 @@ Jacobian at the solution (``_solver.Factors``): a sweep forms the compliance mat
 iteration with them (the tangent predictor), so each operating point costs one Jacobian and
 one factorisation per Newton step and nothing more. That Jacobian is assembled from the
 elements' and joints' closed-form blocks in the local coordinates at the iterate
-(:mod:`jaxsusp._assembly`) and reduced (:func:`reduced_local`).
+(:mod:`jaxsusp._assembly`), block by block in the reduced coordinates
+(:func:`reduced_local`).
 """
 
 from __future__ import annotations
@@ -387,14 +388,21 @@ def _full_multipliers(model: Model, poses: Poses, lam_kept, up, phi, loads: Load
     return lam
 
 
+def complete_multipliers(model: Model, state: State) -> State:
+    """`state` with the eliminated ball joints' multipliers recovered from the forces at its
+    poses (a state solved with ``multipliers=False``)."""
+    kept, _ = _equation_index(model)
+    lam = _full_multipliers(
+        model, state.poses, state.lam[kept], state.vertical_force, state.phi_sw, state.loads
+    )
+    return eqx.tree_at(lambda s: s.lam, state, lam)
+
+
 def reduced_local(model: Model, poses: Poses, drivers: Drivers, loads: Loads, rest):
     """The solver's Jacobian in the local coordinates at `poses` (zero increments; ``rest``
-    the kept multipliers and driver unknowns): the trimmed model's assembled Jacobian,
-    reduced (:func:`jaxsusp._reduced.reduce_jacobian`)."""
-    nq = 6 * model.n_bodies
-    fn = assembly.assembled(reduced.trimmed(model), poses, drivers, loads, closed_form=True)
-    f, J = fn(jnp.concatenate([jnp.zeros((nq,), rest.dtype), rest]))
-    return reduced.reduce_jacobian(model, poses, f, J)
+    the kept multipliers and driver unknowns), assembled from the trimmed model's blocks
+    mapped to the reduced unknowns (:func:`jaxsusp._assembly.assembled_reduced`)."""
+    return assembly.assembled_reduced(model, poses, drivers, loads)(rest)
 
 
 def max_rate(model: Model):
@@ -484,10 +492,13 @@ def _newton_jacobian(y, args):
 
 @eqx.filter_jit
 @with_model_linalg
-def _solve_factored(model, drivers, loads, init, factors, max_steps):
+def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers=True):
     """The equilibrium from `init` (or design), and the factors of the solver's Jacobian at
     it in its local coordinates. `factors`: a previous solution's, for the first step (the
-    tangent predictor along a continuation), or ``None``."""
+    tangent predictor along a continuation), or ``None``. Without `multipliers` the
+    eliminated ball joints' entries of ``State.lam`` are left at zero, for
+    :func:`complete_multipliers` to fill in later (a sweep does it for all its rows at once,
+    after the continuation)."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_reduced(model, init)
     merit_w, tol_w = _row_weights(model)
@@ -520,9 +531,14 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps):
     result = optx.RESULTS.where(
         jnp.isfinite(res) & (res < 10 * ATOL), sol.result, optx.RESULTS.nonlinear_divergence
     )
+    if multipliers:
+        lam = _full_multipliers(model, poses, lam_kept, up, phi, loads)
+    else:
+        kept, _ = _equation_index(model)
+        lam = jnp.zeros(n_joint_eqs(model), lam_kept.dtype).at[kept].set(lam_kept)
     state = State(
         poses=poses,
-        lam=_full_multipliers(model, poses, lam_kept, up, phi, loads),
+        lam=lam,
         vertical_force=up,
         phi_sw=phi,
         drivers=drivers,

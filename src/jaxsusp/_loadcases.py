@@ -47,6 +47,7 @@ from ._equilibrium import (
     Loads,
     State,
     _solve_factored,
+    complete_multipliers,
     diagnose,
     failure_message,
     start_factors,
@@ -340,7 +341,7 @@ def _sweep(
         prev, fb, fac = carry
         f, ph, (d, lo) = x
         d, lo = _ramped(d, lo, base_loads, f, ph, fb)
-        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False)
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
         return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
@@ -352,6 +353,7 @@ def _sweep(
         model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
     )
     states, C = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    states = jax.vmap(lambda st: complete_multipliers(model, st))(states)
     cv = _row_values(model, states, C)
     cv["axle"].update(_ackermann(model, cv, ref_toe))
     return SweepResult(values=cv, C=C, states=states)
@@ -407,7 +409,7 @@ def _sweep_cases(
         )
         fb = jnp.where(first, 0.0, fb)
         d, lo = _ramped(d, lo, base, f, ph, fb)
-        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False)
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
         return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
@@ -419,6 +421,7 @@ def _sweep_cases(
     design_rows = jax.tree_util.tree_map(lambda x: x[:, 0] if eqx.is_array(x) else x, out[0])
     ref_toe = jax.vmap(lambda st: characteristics_toe(model, st))(design_rows)
     states, C = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    states = jax.vmap(jax.vmap(lambda st: complete_multipliers(model, st)))(states)
     cv = jax.vmap(lambda st, c: _row_values(model, st, c))(states, C)
     cv["axle"].update(jax.vmap(lambda c, t: _ackermann(model, c, t))(cv, ref_toe))
     return SweepResult(values=cv, C=C, states=states)

@@ -34,11 +34,15 @@ and driver rows as they are. Its zeros are exactly the full system's: the multip
 the eliminated ball joints are what the children's forces leave, recovered after the solve
 (:func:`eliminated_multipliers`).
 
-**Jacobian.** ``J_red = T^T J T + H``, with ``J`` the full assembled Jacobian of the model
-without the eliminated joints (:mod:`jaxsusp._assembly`, closed-form blocks) and ``H``
-the forces times the second derivatives of the positions: each chain entry gives
-``s _hess(F_c, lever)`` on its body's rotation (the position is linear in translations,
-and each term depends on one rotation only). Both in closed form at zero increments.
+**Jacobian.** ``J_red = T^T J T + H``, with ``J`` the full Jacobian of the model without
+the eliminated joints and ``H`` the forces times the second derivatives of the positions:
+each chain entry gives ``s _hess(F_c, lever)`` on its body's rotation (the position is
+linear in translations, and each term depends on one rotation only). Both in closed form
+at zero increments, and block by block: each element's and joint's block over the full
+increments of its bodies is mapped by its own rows of ``T`` to the reduced unknowns its
+bodies move with (a bushing on a link: the link's rotation and the carrier's six), and
+only those small blocks are assembled (:func:`jaxsusp._assembly.assembled_reduced`); the
+full matrix is never formed.
 """
 
 from __future__ import annotations
@@ -257,70 +261,106 @@ def _skew(v):
     )
 
 
-def _selection(tree: Tree) -> np.ndarray:
-    """The constant part of ``T = d dq / d z`` (6 nb, nz): rotations one to one, root
-    translations one to one, a hung body's translation follows its chain's root."""
-    nb = tree.nb
-    S = np.zeros((6 * nb, tree.nz))
-    for b in range(nb):
-        S[6 * b + 3 + np.arange(3), tree.rot(b)] = 1.0
-        if tree.parent[b] == ROOT:
-            S[6 * b + np.arange(3), tree.trans(b)] = 1.0
-        else:
-            kind, what = tree.base[b]
-            if kind == "root":
-                S[6 * b + np.arange(3), tree.trans(what)] = 1.0
-    return S
-
-
-def tangent_map(model, P: Poses):
-    """``T = d dq / d z`` (6 nb, nz) at zero increments about the poses ``P``: a chain
-    entry ``(c, a, s)`` moves ``p_c`` by ``s theta_a x lever`` (``-s [lever]x``)."""
-    tree = tree_of(model)
-    T = jnp.asarray(_selection(tree), P.p.dtype)
-    if not tree.entries:
-        return T
-    c, a, s, _ = _entry_arrays(model, tree)
-    blocks = -s[:, None, None] * _skew(_levers(model, tree, P.R))  # (entries, 3, 3)
-    rows = (6 * c)[:, None, None] + np.arange(3)[None, :, None]
-    cols = (3 * a)[:, None, None] + np.arange(3)[None, None, :]
-    rows, cols = np.broadcast_arrays(rows, cols)
-    return T.at[rows, cols].add(blocks)
-
-
 def _hess(a, r):
     ar = jnp.sum(a * r, axis=-1)[..., None, None]
     outer = a[..., :, None] * r[..., None, :]
     return 0.5 * (outer + jnp.swapaxes(outer, -1, -2)) - ar * jnp.eye(3)
 
 
-def hessian_terms(model, P: Poses, Q):
-    """``sum_c Q_c . d2 p_c / dz2`` (nz, nz) at zero increments about ``P``, for the full
-    generalized forces ``Q`` (6 nb): each chain entry ``(c, a, s)`` gives
-    ``s _hess(F_c, lever)`` on the rotation of ``a``."""
+@functools.cache
+def _pairs(tree: Tree):
+    """The distinct (hung body, chain body) pairs of the chain entries, and each entry's
+    pair: a pair's block of ``T`` sums its entries' levers."""
+    pairs = list(dict.fromkeys((c, a) for c, a, _, _ in tree.entries))
+    return tuple(pairs), np.asarray([pairs.index((c, a)) for c, a, _, _ in tree.entries], int)
+
+
+@functools.cache
+def _column_map(tree: Tree, n: int) -> tuple:
+    """For each index ``a`` of the full layout (``6 nb`` body increments, then the ``n - 6
+    nb`` multipliers and driver unknowns; ``n`` the padding), the reduced unknowns its
+    increment moves with and where each coefficient is in :func:`tangent_values`: 1 (index
+    1: rotations, root translations, the multipliers and drivers), or an entry of a pair's
+    block ``-[lever]x`` (the rotation of a chain body moves a hung body)."""
+    nb, nz = tree.nb, tree.nz
+    nq = 6 * nb
+    pairs, _ = _pairs(tree)
+    out = []
+    for a in range(n + 1):
+        terms = []
+        if a < nq:
+            b, slot = divmod(a, 6)
+            if slot >= 3:
+                terms.append((3 * b + slot - 3, 1))
+            elif tree.parent[b] == ROOT:
+                terms.append((tree.trans(b)[slot], 1))
+            else:
+                kind, what = tree.base[b]
+                if kind == "root":
+                    terms.append((tree.trans(what)[slot], 1))
+                for k, (c, ch) in enumerate(pairs):
+                    if c == b:
+                        terms += [(3 * ch + j, 2 + 9 * k + 3 * slot + j) for j in range(3)]
+        elif a < n:
+            terms.append((nz + a - nq, 1))
+        out.append(tuple(terms))
+    return tuple(out)
+
+
+def tangent_values(model, P: Poses):
+    """The coefficients of ``T = d dq / d z`` at zero increments about the poses ``P``:
+    ``[0, 1, blocks]``, a pair ``(c, a)``'s block ``-[sum s lever]x`` (the rotation
+    ``theta_a`` moves ``p_c`` by ``s theta_a x lever`` for each of its chain entries)."""
     tree = tree_of(model)
-    H = jnp.zeros((tree.nz, tree.nz), Q.dtype)
+    head = jnp.asarray([0.0, 1.0], P.p.dtype)
     if not tree.entries:
-        return H
+        return head
+    pairs, pair_of = _pairs(tree)
+    _, _, s, _ = _entry_arrays(model, tree)
+    lev = (
+        jnp.zeros((len(pairs), 3), P.p.dtype)
+        .at[pair_of]
+        .add(s[:, None] * _levers(model, tree, P.R))
+    )
+    return jnp.concatenate([head, (-_skew(lev)).reshape(-1)])
+
+
+def reduced_columns(model, n: int, cols: np.ndarray):
+    """For items with full-layout unknowns ``cols`` (items, c): their reduced unknowns
+    ``rcols`` (items, w; padded with the reduced padding index) and the index
+    ``idx`` (items, c, w) of each coefficient of ``T`` in :func:`tangent_values`, so that
+    ``T_item = values[idx]`` maps an item's full block to its reduced one."""
+    tree = tree_of(model)
+    cmap = _column_map(tree, n)
+    pad = tree.nz + n - 6 * tree.nb
+    reach = [sorted({w for a in row for w, _ in cmap[a]}) for row in cols]
+    width = max(1, max(len(r) for r in reach))
+    rcols = np.full((len(cols), width), pad, int)
+    idx = np.zeros(cols.shape + (width,), int)
+    for k, (row, r) in enumerate(zip(cols, reach, strict=True)):
+        rcols[k, : len(r)] = r
+        where = {w: m for m, w in enumerate(r)}
+        for a_pos, a in enumerate(row):
+            for w, v in cmap[a]:
+                idx[k, a_pos, where[w]] = v
+    return rcols, idx
+
+
+def hessian_blocks(model, P: Poses, Q):
+    """``sum_c Q_c . d2 p_c / dz2`` at zero increments about ``P`` for the full generalized
+    forces ``Q`` (6 nb), as blocks: each chain entry ``(c, a, s)`` gives
+    ``s _hess(F_c, lever)`` (3 x 3) on the rotation of ``a``. Returns (rows, cols, values)
+    of the entries, ``None`` without hung bodies."""
+    tree = tree_of(model)
+    if not tree.entries:
+        return None
     c, a, s, _ = _entry_arrays(model, tree)
     F = Q.reshape(-1, 6)[c, :3]
     blocks = s[:, None, None] * _hess(F, _levers(model, tree, P.R))
     rows = (3 * a)[:, None, None] + np.arange(3)[None, :, None]
     cols = (3 * a)[:, None, None] + np.arange(3)[None, None, :]
     rows, cols = np.broadcast_arrays(rows, cols)
-    return H.at[rows, cols].add(blocks)
-
-
-def reduce_jacobian(model, P: Poses, f, J):
-    """``J_red = T^T J T + H`` from the full Jacobian ``J`` (and residual ``f``) of the
-    trimmed model in the local coordinates at ``P``: ``nq = 6 nb`` body rows and columns
-    first, then the kept multipliers and the driver unknowns (left as they are)."""
-    nq = 6 * tree_of(model).nb
-    T = tangent_map(model, P)
-    Jqq, Jqr = J[:nq, :nq], J[:nq, nq:]
-    Jrq, Jrr = J[nq:, :nq], J[nq:, nq:]
-    top = jnp.concatenate([T.T @ Jqq @ T + hessian_terms(model, P, f[:nq]), T.T @ Jqr], axis=1)
-    return jnp.concatenate([top, jnp.concatenate([Jrq @ T, Jrr], axis=1)], axis=0)
+    return rows.ravel(), cols.ravel(), blocks.reshape(-1)
 
 
 def eliminated_multipliers(model, Q):
