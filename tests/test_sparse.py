@@ -53,10 +53,12 @@ def test_pattern_covers_jacobian_and_sparse_equals_dense(name):
         assert not outside.any(), f"non-zeros outside the pattern at {np.argwhere(outside)[:5]}"
         Js = np.asarray(sparse(y))
         np.testing.assert_allclose(Js, J, rtol=1e-12, atol=1e-14 * np.abs(J).max())
-    # The released residual's Jacobian (the compliance matrix's).
-    nq = 6 * model.n_bodies
-    yr = jnp.concatenate([jnp.zeros(nq), st.lam / E.K0])
-    A = np.asarray(jax.jit(jax.jacfwd(lambda y: E.residual_released(model, st, y)))(yr))
+    # The released residual's Jacobian (the compliance matrix's), in the solver's reduced
+    # coordinates (:mod:`jaxsusp._reduced`).
+    kept, _ = E._equation_index(model)
+    nz = E.reduced.tree_of(model).nz
+    yr = jnp.concatenate([jnp.zeros(nz), st.lam[kept] / E.K0])
+    A = np.asarray(jax.jit(jax.jacfwd(lambda y: E.residual_released_reduced(model, st, y)))(yr))
     np.testing.assert_allclose(
         np.asarray(eqx.filter_jit(tangent)(model, st)),
         A,

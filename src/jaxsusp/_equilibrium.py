@@ -294,6 +294,18 @@ def residual_released(model: Model, state: State, y):
     return jnp.concatenate([Q / F0, g])
 
 
+def residual_released_reduced(model: Model, state: State, y):
+    """:func:`residual_released` in the solver's reduced coordinates: ``y = [z, lam_kept /
+    K0]`` around ``state.poses`` (the compliance matrix's tangent is its Jacobian at
+    ``y = [0, lam_kept / K0]``)."""
+    nz = reduced.tree_of(model).nz
+    dq, vjp = jax.vjp(lambda z: reduced.increments(model, state.poses, z), y[:nz])
+    f = residual_released(reduced.trimmed(model), state, jnp.concatenate([dq, y[nz:]]))
+    nq = dq.shape[0]
+    (fz,) = vjp(f[:nq])
+    return jnp.concatenate([fz, f[nq:]])
+
+
 def _initial_guess(model: Model, init: State | None):
     """The full layout's unknowns at `init` (zero increments), or at design."""
     nq = 6 * model.n_bodies
