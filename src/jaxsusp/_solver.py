@@ -16,10 +16,13 @@ that solution's factors takes its first step with them: along a continuation tha
 step is the tangent predictor (the Jacobian of the last point applied to the change of the
 drivers and loads).
 
-The axle's unknowns are body increments ``(dp, theta)`` from the poses the solve starts at
-(``R = exp(theta) @ R_ref``), then multipliers and driver unknowns. A Jacobian at ``theta``
-relates to the one of the same residual in the local coordinates at that point (the next
-solve starts there with ``theta = 0``) by the left Jacobian ``T = J_l(theta)`` of every body:
+The axle's unknowns are body increments from the poses the solve starts at (rotations
+``theta``, ``R = exp(theta) @ R_ref``, and translations: each body's ``(dp, theta)`` in the
+full layout, or every body's ``theta`` first and then the free bodies' ``dp`` in the reduced
+coordinates the axle is solved in, ``rotations_first``), then multipliers and driver
+unknowns. A Jacobian at ``theta`` relates to the one of the same residual in the local
+coordinates at that point (the next solve starts there with ``theta = 0``) by the left
+Jacobian ``T = J_l(theta)`` of every body:
 columns ``d(local) = T d(theta)``, rows of the rotational forces ``Q = T^T Q_local``, so
 ``J_local^-1 = T J^-1 T^T`` (up to terms proportional to the residual, zero at the solution).
 ``Factors.T`` holds the ``T`` of each body; :func:`local_solve` applies ``J_local^-1``.
