@@ -130,6 +130,14 @@ def layout(model):
     return nq, k - nq, jgroups, jrest, first
 
 
+def _block_indices(pairs):
+    """Global (row, column) of every entry of the blocks of all groups, flat: ``pairs`` are
+    each group's (rows, cols), (items, r) and (items, c)."""
+    rows = [np.broadcast_to(r[:, :, None], r.shape + c.shape[1:]).ravel() for r, c in pairs]
+    cols = [np.broadcast_to(c[:, None, :], r.shape + c.shape[1:]).ravel() for r, c in pairs]
+    return np.concatenate(rows), np.concatenate(cols)
+
+
 def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
     """``fn(y) -> (f, J)``: the solver's residual ``_residual_solve(y, (model, ref, drivers,
     loads))`` and its Jacobian, assembled from the pieces' blocks. With `closed_form`, the
@@ -138,18 +146,7 @@ def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
     groups, n, m = _groups(model, ref, drivers, loads)
 
     # One scatter for all blocks: their entries' rows and columns, fixed by the topology.
-    rows = np.concatenate(
-        [
-            np.broadcast_to(g.rows[:, :, None], g.rows.shape + g.cols.shape[1:]).ravel()
-            for g in groups
-        ]
-    )
-    cols = np.concatenate(
-        [
-            np.broadcast_to(g.cols[:, None, :], g.rows.shape + g.cols.shape[1:]).ravel()
-            for g in groups
-        ]
-    )
+    rows, cols = _block_indices([(g.rows, g.cols) for g in groups])
     frows = np.concatenate([g.rows.ravel() for g in groups])
 
     def fn(y):
@@ -192,12 +189,7 @@ def assembled_reduced(model, poses: Poses, drivers, loads):
     nq = 6 * model.n_bodies
     nr = tree.nz + n - nq
     maps = [reduced.reduced_columns(model, n, g.cols) for g in groups]
-    rows = np.concatenate(
-        [np.broadcast_to(rc[:, :, None], rc.shape + rc.shape[1:]).ravel() for rc, _ in maps]
-    )
-    cols = np.concatenate(
-        [np.broadcast_to(rc[:, None, :], rc.shape + rc.shape[1:]).ravel() for rc, _ in maps]
-    )
+    rows, cols = _block_indices([(rc, rc) for rc, _ in maps])
     frows = np.concatenate([g.rows.ravel() for g in groups])
 
     def jac(rest):

@@ -54,6 +54,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._assembly import _hess, _skew
 from ._model import CHASSIS, Poses, Spherical
 from ._rotation import exp_so3
 
@@ -251,20 +252,6 @@ def increments(model, ref: Poses, z):
     nb = tree_of(model).nb
     P = poses(model, ref, z)
     return jnp.concatenate([P.p - ref.p, z[: 3 * nb].reshape(nb, 3)], axis=1).reshape(-1)
-
-
-def _skew(v):
-    x, y, zz = v[..., 0], v[..., 1], v[..., 2]
-    o = jnp.zeros_like(x)
-    return jnp.stack(
-        [jnp.stack([o, -zz, y], -1), jnp.stack([zz, o, -x], -1), jnp.stack([-y, x, o], -1)], -2
-    )
-
-
-def _hess(a, r):
-    ar = jnp.sum(a * r, axis=-1)[..., None, None]
-    outer = a[..., :, None] * r[..., None, :]
-    return 0.5 * (outer + jnp.swapaxes(outer, -1, -2)) - ar * jnp.eye(3)
 
 
 @functools.cache
