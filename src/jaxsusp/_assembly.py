@@ -56,7 +56,13 @@ from ._model import (
     bushing_frame,
     grouped,
 )
-from ._rotation import exp_so3, left_jacobian, log_so3
+from ._rotation import (
+    exp_so3,
+    exp_so3_local,
+    left_jacobian,
+    left_jacobian_local,
+    log_so3,
+)
 
 LINE_ELEMENTS = (CoilSpring, Stop)
 
@@ -143,7 +149,7 @@ def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
     loads))`` and its Jacobian, assembled from the pieces' blocks. With `closed_form`, the
     kinds that have one use their closed-form block: valid only for ``y`` with zero pose
     increments (the local coordinates at ``ref``)."""
-    groups, n, m = _groups(model, ref, drivers, loads)
+    groups, n, m = _groups(model, ref, drivers, loads, local=closed_form)
 
     # One scatter for all blocks: their entries' rows and columns, fixed by the topology.
     rows, cols = _block_indices([(g.rows, g.cols) for g in groups])
@@ -184,7 +190,7 @@ def assembled_reduced(model, poses: Poses, drivers, loads):
     from . import _reduced as reduced
 
     trim = reduced.trimmed(model)
-    groups, n, m = _groups(trim, poses, drivers, loads)
+    groups, n, m = _groups(trim, poses, drivers, loads, local=True)
     tree = reduced.tree_of(model)
     nq = 6 * model.n_bodies
     nr = tree.nz + n - nq
@@ -234,8 +240,15 @@ def local(model, poses: Poses, drivers, loads):
     return jac
 
 
-def _groups(model, ref: Poses, drivers, loads):
+def _groups(model, ref: Poses, drivers, loads, local: bool = False):
+    """The pieces of the residual (:class:`Group`). With `local` their functions are only
+    valid, with their first and second derivatives, at zero pose increments (rotations by
+    :func:`~jaxsusp._rotation.exp_so3_local`): what the Jacobian in the local coordinates at
+    `ref` needs, with a smaller trace."""
     from ._equilibrium import DEG, F0, K0, MM, loaded_radius
+
+    expm = exp_so3_local if local else exp_so3
+    jac_l = left_jacobian_local if local else left_jacobian
 
     nb = model.n_bodies
     nq, nj, jgroups, jrest, first = layout(model)
@@ -257,7 +270,7 @@ def _groups(model, ref: Poses, drivers, loads):
         idx = np.asarray(bodies).T.reshape(-1)
         dq = jnp.swapaxes(Yq, 0, 1).reshape(-1, 6)
         p = p_ext[idx] + dq[:, :3]
-        R = jax.vmap(exp_so3)(dq[:, 3:]) @ R_ext[idx]
+        R = jax.vmap(expm)(dq[:, 3:]) @ R_ext[idx]
         return p, R, X_ext[idx]
 
     def levers(ends, keys_i, keys_j):
@@ -370,7 +383,7 @@ def _groups(model, ref: Poses, drivers, loads):
             def geo(Yq):
                 dq = Yq.reshape(len(bodies), 6)
                 p = ref.p.at[idx].set(ref.p[idx] + dq[:, :3])
-                R = ref.R.at[idx].set(jax.vmap(exp_so3)(dq[:, 3:]) @ ref.R[idx])
+                R = ref.R.at[idx].set(jax.vmap(expm)(dq[:, 3:]) @ ref.R[idx])
                 poses = Poses(p=p, R=R)
                 return item.residual(model, poses) if is_joint else item.deflection(model, poses)
 
@@ -417,7 +430,7 @@ def _groups(model, ref: Poses, drivers, loads):
             F = Fcp + loads.center_force[i] + jnp.array([0.0, 0.0, 1.0]) * up
             lever = jnp.array([0.0, 0.0, -1.0]) * R
             M = loads.center_moment[i] * MM + jnp.cross(lever, Fcp)
-            Q = jnp.concatenate([F, left_jacobian(dq[3:]).T @ M])
+            Q = jnp.concatenate([F, jac_l(dq[3:]).T @ M])
             height = ref.p[w.carrier, 2] + dq[2] - model.points[w.center_key][2]
             if w.tyre_rate is not None:
                 height = height + up / w.tyre_rate
@@ -488,8 +501,8 @@ def _line_block(law, geo, Y):
 
 def _relative_log(S, w):
     """``log(exp(w) S)``: the bushing's rotation after a small turn ``w`` of body i (in
-    body j's frame)."""
-    return log_so3(exp_so3(w) @ S)
+    body j's frame); differentiated at ``w = 0`` only."""
+    return log_so3(exp_so3_local(w) @ S)
 
 
 def _bushing_block(model, es, geo, Y):

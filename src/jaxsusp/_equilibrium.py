@@ -54,7 +54,8 @@ from jaxtyping import Array, Float, Int
 
 from . import _assembly as assembly
 from . import _reduced as reduced
-from ._linalg import factor, is_plain, with_model_linalg
+from . import _solver
+from ._linalg import with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
@@ -504,10 +505,12 @@ def _newton_jacobian(y, args):
 
 @eqx.filter_jit
 @with_model_linalg
-def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers=True):
+def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers=True, fresh=None):
     """The equilibrium from `init` (or design), and the factors of the solver's Jacobian at
     it in its local coordinates. `factors`: a previous solution's, for the first step (the
-    tangent predictor along a continuation), or ``None``. Without `multipliers` the
+    tangent predictor along a continuation), or ``None``; `fresh` (a traced flag): where
+    true, `factors` are placeholders (:func:`blank_factors`) and the solve forms its own
+    first (the first row of a scan). Without `multipliers` the
     eliminated ball joints' entries of ``State.lam`` are left at zero, for
     :func:`complete_multipliers` to fill in later (a sweep does it for all its rows at once,
     after the continuation)."""
@@ -530,7 +533,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
         ),
         y0,
         args=(model, ref, drivers, loads),
-        options=None if factors is None else {"factors": factors},
+        options=None if factors is None else {"factors": factors, "fresh": fresh},
         adjoint=optx.ImplicitAdjoint(linear_solver=SolverJacobianSolve()),
         max_steps=max_steps,
         throw=False,
@@ -557,20 +560,17 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
         loads=loads,
         result=result,
         residual=res,
-        steps=sol.stats["num_steps"],
+        steps=sol.state.newton,
         chords=sol.state.chords,
     )
     return state, solution_factors(sol.state.factors, sol.value, model.n_bodies)
 
 
-def start_factors(model: Model, drivers: Drivers, loads: Loads) -> Factors:
-    """Factors of the solver's Jacobian at the design configuration (a sweep's first start)."""
-    y0 = _initial_reduced(model, None)
-    nz = reduced.tree_of(model).nz
-    J = reduced_local(model, model.design_poses(), drivers, loads, y0[nz:])
-    lu, piv = factor(J)
-    eye = jnp.broadcast_to(jnp.eye(3, dtype=lu.dtype), (model.n_bodies, 3, 3))
-    return jax.lax.stop_gradient(Factors(lu, piv, eye, is_plain(), rotations_first=True))
+def blank_factors(model: Model) -> Factors:
+    """Placeholder factors of the solver's Jacobian (the carry of a scan before its first
+    solve, which forms its own: ``_solve_factored(..., fresh=True)``)."""
+    dtype = jnp.result_type(float)
+    return _solver.blank_factors(n_unknowns(model), model.n_bodies, dtype, True)
 
 
 def _solve(model, drivers, loads, init, max_steps):

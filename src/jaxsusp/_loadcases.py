@@ -47,10 +47,10 @@ from ._equilibrium import (
     Loads,
     State,
     _solve_factored,
+    blank_factors,
     complete_multipliers,
     diagnose,
     failure_message,
-    start_factors,
 )
 from ._linalg import with_model_linalg
 from ._model import Model
@@ -300,13 +300,6 @@ def _row_values(model, states, C):
     return jax.vmap(lambda st, c: characteristics(model, st, c))(states, C)
 
 
-def _first_factors(model, drivers, loads, base_loads):
-    """Factors at design for the first row of a sweep (ramp 1 at fraction 0)."""
-    d0, lo0 = jax.tree_util.tree_map(lambda x: x[0], (drivers, loads))
-    d0, lo0 = _ramped(d0, lo0, base_loads, 0.0, 0, jnp.zeros(2))
-    return start_factors(model, d0, lo0)
-
-
 def _ramp_rows(n):
     r1 = jnp.linspace(0.0, 1.0, RAMP_STEPS + 1)
     r2 = jnp.linspace(1.0 / 3.0, 1.0, 3)
@@ -337,18 +330,21 @@ def _sweep(
     pad = lambda x: jnp.concatenate([jnp.broadcast_to(x[:1], (nr,) + x.shape[1:]), x])  # noqa: E731
     xs = (frac, phase, jax.tree_util.tree_map(pad, (drivers, loads)))
 
+    # The carry's factors are placeholders until a solve has converged (`have`): the first
+    # row forms its own (``fresh``), so the Jacobian is traced only inside the solver.
     def body(carry, x):
-        prev, fb, fac = carry
+        prev, fb, fac, have = carry
         f, ph, (d, lo) = x
         d, lo = _ramped(d, lo, base_loads, f, ph, fb)
-        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False, ~have)
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
+        have = have | st.converged
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, C)
 
     start = _design_state(model)
-    fac0 = _first_factors(model, drivers, loads, base_loads)
-    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0), xs)
+    carry = (start, jnp.zeros(2), blank_factors(model), jnp.array(False))
+    _, out = jax.lax.scan(body, carry, xs)
     ref_toe = characteristics_toe(
         model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
     )
@@ -388,19 +384,10 @@ def _sweep_cases(
         jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x), rows, axis=0), base_loads),
     )
     start = _design_state(model)
-    # Every case starts at design from the factors of the first case's first row (ramp 1 at
-    # fraction 0). They only seed a case's first Newton step: a case whose driver modes or
-    # loads differ gets a less exact first step, not another solution; and C reads only the
-    # released tangent, which the driver rows bordering it do not change.
-    fac0 = _first_factors(
-        model,
-        jax.tree_util.tree_map(lambda x: x[0], drivers),
-        jax.tree_util.tree_map(lambda x: x[0], loads),
-        jax.tree_util.tree_map(lambda x: jnp.asarray(x)[0], base_loads),
-    )
+    fac0 = blank_factors(model)  # each case's first row forms its own factors (``fresh``)
 
     def body(carry, x):
-        prev, fb, fac = carry
+        prev, fb, fac, have = carry
         f, ph, first, (d, lo), base = x
         prev, fac = jax.tree_util.tree_map(
             lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a,
@@ -408,13 +395,15 @@ def _sweep_cases(
             (prev, fac),
         )
         fb = jnp.where(first, 0.0, fb)
+        have = have & ~first
         d, lo = _ramped(d, lo, base, f, ph, fb)
-        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False, ~have)
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac), (st, C)
+        have = have | st.converged
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, C)
 
-    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0), xs)
+    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0, jnp.array(False)), xs)
     out = jax.tree_util.tree_map(
         lambda x: x.reshape((nc, rows) + x.shape[1:]) if eqx.is_array(x) else x, out
     )

@@ -62,6 +62,21 @@ def left_jacobian(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
     return jnp.eye(3) + b * k + c * (k @ k)
 
 
+def exp_so3_local(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """``I + K + K^2 / 2`` (``K = [theta]x``): :func:`exp_so3` and its first and second
+    derivatives at ``theta = 0``, for code that is only differentiated there (the solver's
+    Jacobian in the local coordinates at a pose); a fraction of its trace."""
+    k = skew(theta)
+    return jnp.eye(3) + k + 0.5 * (k @ k)
+
+
+def left_jacobian_local(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """``I + K / 2 + K^2 / 6``: :func:`left_jacobian` and its first and second derivatives at
+    ``theta = 0`` (as :func:`exp_so3_local`)."""
+    k = skew(theta)
+    return jnp.eye(3) + 0.5 * k + (k @ k) / 6.0
+
+
 def left_jacobian_inverse(theta: Float[Array, "3"]) -> Float[Array, "3 3"]:
     """``J_l(theta)^-1 = I - K/2 + (1/t^2 - (1 + cos t) / (2 t sin t)) K^2``, ``K = [theta]x``
     (valid below ``t = pi``)."""

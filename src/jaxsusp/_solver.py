@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 import lineax as lx
 import optimistix as optx
-from jaxtyping import Array, Float, Int
+from jaxtyping import Array, Bool, Float, Int
 
 from ._linalg import factor, factor_solve, is_plain
 from ._rotation import left_jacobian, left_jacobian_inverse
@@ -104,12 +104,24 @@ def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
     return Factors(factors.lu, factors.piv, T, factors.plain, factors.rotations_first)
 
 
+def blank_factors(n: int, n_bodies: int, dtype, rotations_first: bool) -> Factors:
+    """Placeholder factors (the identity) with the structure of :func:`factor`'s: what a
+    solve that forms its own first Jacobian is given (``options={"fresh": True}``), e.g. the
+    first row of a scan whose carry holds the factors."""
+    piv = jax.eval_shape(factor, jax.ShapeDtypeStruct((n, n), dtype))[1]
+    lu = jnp.eye(n, dtype=dtype)
+    T = jnp.broadcast_to(jnp.eye(3, dtype=dtype), (n_bodies, 3, 3))
+    return Factors(lu, jnp.arange(n, dtype=piv.dtype), T, is_plain(), rotations_first)
+
+
 class _NewtonState(eqx.Module):
-    f: Float[Array, " n"]
+    f: Float[Array, " n"]  # the residual at y (not yet evaluated before the first step: inf)
     factors: Factors
+    seeded: Bool[Array, ""]  # `factors` are a Jacobian's (else the first step forms them)
     step_size: Float[Array, ""]
     result: optx.RESULTS
-    steps: Int[Array, ""]
+    steps: Int[Array, ""]  # calls of `step`
+    newton: Int[Array, ""]  # Newton steps (the calls less a first one that only set up)
     chords: Int[Array, ""]
 
 
@@ -155,8 +167,11 @@ class DampedNewton(optx.AbstractRootFinder):
       with its Jacobian and factorisation).
 
     ``options={"factors": Factors}`` starts from the factors of a previous solution (in its
-    local coordinates, which are the ones this solve starts in); otherwise the Jacobian at
-    the starting point is formed and factorised first.
+    local coordinates, which are the ones this solve starts in); otherwise (or with
+    ``options["fresh"]`` true, a traced flag: the factors given are placeholders,
+    :func:`blank_factors`) the first step only evaluates the residual and forms and
+    factorises the Jacobian at the starting point. The residual and the Jacobian each have
+    one call site in the traced solver (the step's loop, and the end of the step).
     """
 
     n_bodies: int = eqx.field(static=True)
@@ -212,16 +227,26 @@ class DampedNewton(optx.AbstractRootFinder):
         return jax.jacfwd(f_only)(y) if self.jacobian is None else self.jacobian(y, args)
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
-        del aux_struct, tags
-        f0, _ = fn(y, args)
-        prev = (options or {}).get("factors")
-        prev = self._factors(fn, y, args) if prev is None else jax.lax.stop_gradient(prev)
+        # The residual at y is not evaluated here but in the first step's loop, and the
+        # Jacobian (without given factors) only at the end of a step: one call site of
+        # each in the traced solver.
+        del fn, args, aux_struct, tags
+        options = options or {}
+        prev = options.get("factors")
+        fresh = options.get("fresh")
+        if prev is None:
+            prev = blank_factors(y.shape[0], self.n_bodies, y.dtype, self.rotations_first)
+            seeded = jnp.array(False)
+        else:
+            seeded = jnp.array(True) if fresh is None else ~jnp.asarray(fresh, bool)
         return _NewtonState(
-            f=f0,
-            factors=prev,
+            f=jnp.full(f_struct.shape, jnp.inf, f_struct.dtype),
+            factors=jax.lax.stop_gradient(prev),
+            seeded=seeded,
             step_size=jnp.array(1.0, f_struct.dtype),
             result=optx.RESULTS.successful,
             steps=jnp.array(0),
+            newton=jnp.array(0),
             chords=jnp.array(0),
         )
 
@@ -231,7 +256,12 @@ class DampedNewton(optx.AbstractRootFinder):
         def f_only(z):
             return fn(z, args)[0]
 
-        fx = state.f
+        # The first step starts by evaluating the residual at y (the loop's first iteration,
+        # `ev`); without factors (`seeded` false) it ends there and only forms them (a set-up
+        # step: no Newton step is taken, none is counted).
+        first = state.steps == 0
+        setup = first & ~state.seeded
+        fx = jnp.where(first, 0.0, state.f)
         # The Newton step with the factors at hand: those of the last accepted point (in the
         # coordinates of this solve, T = I) or, on the first step of a solve started from a
         # previous solution, that solution's in its local coordinates (the tangent predictor).
@@ -241,7 +271,8 @@ class DampedNewton(optx.AbstractRootFinder):
         diff = jnp.where(solved, diff, 0.0)
         m0 = self._merit(fx)
 
-        # One loop, one residual per iteration, in two phases:
+        # One loop, one residual per iteration, in up to three phases:
+        # 0. (first step only) the residual at y, and from it the Newton step;
         # 1. line search: halve the step until Armijo's condition holds (at most `ladder`
         #    times); accept the first step that satisfies it (the longest), or if none does the
         #    one with the smallest merit. Near a solution the full step is taken after one
@@ -251,41 +282,51 @@ class DampedNewton(optx.AbstractRootFinder):
         #    converged (at most `chords`). Along a continuation the solve usually converges
         #    here, and forms the Jacobian only where it stops (below). A chord step that does
         #    not contract enough is not taken.
+        # `s` is the chord step from the accepted point (after phase 0: the Newton step).
         def body(c):
-            k, chording, alpha, acc, best, n_chords, _ = c
+            k, ev, chording, alpha, acc, best, n_chords, _, diff, solved, m0, s = c
             y_acc, f_acc, m_acc = acc
-            chord_step = self._capped(local_solve(state.factors, f_acc))
-            yc = jnp.where(chording, y_acc - chord_step, y - alpha * diff)
+            yc = jnp.where(ev, y, jnp.where(chording, y_acc - s, y - alpha * diff))
             fc = f_only(yc)
             mc = self._merit(fc)
             finite = jnp.isfinite(mc) & jnp.all(jnp.isfinite(yc))
             mc = jnp.where(finite, mc, jnp.inf)
+            m0 = jnp.where(ev, mc, m0)
             # the line search
+            search = ~ev & ~chording
             armijo = mc <= (1.0 - 2e-4 * alpha) * m0
-            better = ~chording & (armijo | (mc < best[2]) | (k == 0))
+            better = search & (armijo | (mc < best[2]) | (k == 0))
             best = _where(better, (yc, fc, mc, alpha), best)
-            searched = ~chording & (armijo | (k >= self.ladder))
+            searched = search & (armijo | (k >= self.ladder))
             # the chords
             contracted = chording & finite & (mc <= self.chord_rate**2 * m_acc)
-            acc = _where(contracted, (yc, fc, mc), _where(searched, best[:3], acc))
+            acc = _where(ev | contracted, (yc, fc, mc), _where(searched, best[:3], acc))
             n_chords = n_chords + chording.astype(n_chords.dtype)
+            s = self._capped(local_solve(state.factors, acc[1]))
+            solved = jnp.where(ev, jnp.all(jnp.isfinite(s)), solved)
+            diff = jnp.where(ev, jnp.where(solved, s, 0.0), diff)
             go = jnp.where(
                 chording,
                 contracted,
                 ~searched | (solved & jnp.all(jnp.isfinite(acc[0])) & jnp.isfinite(acc[2])),
             )
+            go = jnp.where(ev, ~setup & finite & solved, go)
             go = go & (n_chords < self.chords) & ~self._converged(acc[1])
-            return k + 1, chording | searched, 0.5 * alpha, acc, best, n_chords, go
+            k = jnp.where(ev, k, k + 1)
+            alpha = jnp.where(ev, alpha, 0.5 * alpha)
+            out = (k, jnp.array(False), chording | searched, alpha, acc, best, n_chords, go)
+            return out + (diff, solved, m0, s)
 
         one = jnp.array(1.0, y.dtype)
         inf = jnp.array(jnp.inf, y.dtype)
         zero = jnp.array(0)
-        init = (zero, jnp.array(False), one, (y, fx, m0), (y, fx, inf, one), zero, jnp.array(True))
-        final = jax.lax.while_loop(lambda c: c[-1], body, init)
-        (new_y, f_new, _), step, n_chords = final[3], final[4][3], final[5]
+        init = (zero, first, jnp.array(False), one, (y, fx, m0), (y, fx, inf, one), zero)
+        init += (jnp.array(True), diff, solved, m0, diff)
+        final = jax.lax.while_loop(lambda c: c[7], body, init)
+        (new_y, f_new, _), step, n_chords, solved = final[4], final[5][3], final[6], final[9]
         finite = jnp.all(jnp.isfinite(new_y)) & jnp.all(jnp.isfinite(f_new))
         result = optx.RESULTS.where(
-            solved,
+            solved | setup,
             optx.RESULTS.where(finite, optx.RESULTS.successful, optx.RESULTS.nonfinite),
             optx.RESULTS.promote(lx.RESULTS.singular),
         )
@@ -310,9 +351,11 @@ class DampedNewton(optx.AbstractRootFinder):
         new_state = _NewtonState(
             f=f_new,
             factors=factors,
+            seeded=jnp.array(True),
             step_size=step,
             result=result,
             steps=state.steps + 1,
+            newton=state.newton + (~setup).astype(state.newton.dtype),
             chords=state.chords + n_chords,
         )
         # The axle's residual has no auxiliary output (root_find's has_aux=False).
@@ -321,10 +364,12 @@ class DampedNewton(optx.AbstractRootFinder):
     def terminate(self, fn, y, args, options, state, tags):
         del fn, y, args, options, tags
         failed = state.result != optx.RESULTS.successful
-        converged = self._converged(state.f)
+        converged = self._converged(state.f) & (state.steps > 0)
+        result = state.result
         if self.refuse is not None:
             failed = failed | self.refuse
-        return failed | converged, state.result
+            result = optx.RESULTS.where(self.refuse, optx.RESULTS.nonlinear_divergence, result)
+        return failed | converged, result
 
     def postprocess(self, fn, y, aux, args, options, state, tags, result):
         return y, aux, {}
