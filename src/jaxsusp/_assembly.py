@@ -42,11 +42,9 @@ from ._model import (
     BATCHED_JOINTS,
     CHASSIS,
     Bushing,
-    CoilSpring,
     Distance,
     Poses,
     Spherical,
-    Stop,
     TorsionBar,
     _design_length,
     axis_of,
@@ -55,6 +53,8 @@ from ._model import (
     batch_residual,
     bushing_frame,
     grouped,
+    line_forces,
+    split_lines,
 )
 from ._rotation import (
     exp_so3,
@@ -62,9 +62,8 @@ from ._rotation import (
     left_jacobian,
     left_jacobian_local,
     log_so3,
+    skew,
 )
-
-LINE_ELEMENTS = (CoilSpring, Stop)
 
 
 class Group(NamedTuple):
@@ -80,15 +79,6 @@ class Group(NamedTuple):
     block: Callable | None = None
 
 
-def _skew(v):
-    """``[v]x`` of each vector in ``v`` (..., 3)."""
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    o = jnp.zeros_like(x)
-    return jnp.stack(
-        [jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2
-    )
-
-
 def _hess(a, r):
     """Hessian in ``delta`` of ``a . exp(delta) r`` at ``delta = 0``:
     ``(a r^T + r a^T) / 2 - (a . r) I`` (from the second-order term ``delta x (delta x r) / 2``)."""
@@ -101,7 +91,7 @@ def _point_jacobian(r_i, r_j):
     """``d(x_i - x_j)/d(dp_i, delta_i, dp_j, delta_j)`` (items, 3, 12) at zero increments,
     ``x = p + exp(delta) r`` for the levers ``r_i``, ``r_j`` (world)."""
     eye = jnp.broadcast_to(jnp.eye(3), r_i.shape + (3,))
-    return jnp.concatenate([eye, -_skew(r_i), -eye, _skew(r_j)], axis=-1)
+    return jnp.concatenate([eye, -skew(r_i), -eye, skew(r_j)], axis=-1)
 
 
 def _rotation_hessians(a_i, r_i, a_j, r_j, size):
@@ -345,14 +335,11 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         add(cols, cols, fn, block)
 
     # Springs and stops: forces along the line between two points.
-    lines = [e for e in erest if isinstance(e, LINE_ELEMENTS)]
-    erest = [e for e in erest if not isinstance(e, LINE_ELEMENTS)]
+    lines, erest = split_lines(erest)
     if lines:
         ends = [(e.i, e.j) for e in lines]
         geo = levers(ends, [e.key_i for e in lines], [e.key_j for e in lines])
-
-        def law(L):
-            return jnp.stack([e.force(L[n : n + 1])[0] for n, e in enumerate(lines)])
+        law = functools.partial(line_forces, lines)
 
         def line_fn(Y):
             p, R, X = poses_of(ends, Y.reshape(-1, 2, 6))
@@ -541,12 +528,12 @@ def _bushing_block(model, es, geo, Y):
     K = -jnp.einsum("kaq,ka,kar->kqr", D, df, D)
     # Translational forces times the Hessian of t.
     a = jnp.einsum("kil,ki->kl", A, f[:, :3])  # A^T f_t (world)
-    ax = _skew(a)
+    ax = skew(a)
     # delta_i: H(a, r_i); delta_j: H(a, x_i - p_j) (the lever from body j's reference)
     H = _rotation_hessians(a, r_i, -a, x_i - p_j, 12)
     H = H.at[:, 0:3, 9:12].add(-ax).at[:, 9:12, 0:3].add(ax)
     H = H.at[:, 6:9, 9:12].add(ax).at[:, 9:12, 6:9].add(-ax)
-    rx = _skew(r_i)
+    rx = skew(r_i)
     H = H.at[:, 3:6, 9:12].add(-rx @ ax).at[:, 9:12, 3:6].add(-ax @ rx)
     # Rotational forces (moments) times the Hessian of rho.
     m = jnp.einsum("kai,ki->ka", Bf, f[:, 3:])  # B f_r
@@ -554,7 +541,7 @@ def _bushing_block(model, es, geo, Y):
     W6 = jnp.concatenate([RjT, -RjT], axis=-1)  # (k, 3, 6) over (delta_i, delta_j)
     Hr = jnp.einsum("kai,kab,kbj->kij", W6, Hg, W6)
     u = jnp.einsum("kab,kb->ka", R_j, jnp.einsum("kba,kb->ka", Jg, m))  # R_j Jg^T m
-    ux = 0.5 * _skew(u)
+    ux = 0.5 * skew(u)
     Hr = Hr.at[:, 3:6, 0:3].add(ux).at[:, 0:3, 3:6].add(-ux)
     rot = np.r_[3:6, 9:12]
     H = H.at[:, rot[:, None], rot[None, :]].add(Hr)

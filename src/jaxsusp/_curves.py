@@ -1,7 +1,9 @@
 """Force-deflection characteristics: C2 tabulated curves and smoothed one-sided onsets."""
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 
@@ -44,26 +46,45 @@ class Curve(eqx.Module):
         return self.M
 
     def __call__(self, q):
-        x, y, M = self.x, self.y, self.M
-        n = x.shape[0]
-        # The interval: the number of inner knots at or below q (a comparison per knot,
-        # which vectorises; a binary search is a loop per evaluation).
-        i = jnp.sum(q >= x[1:-1], dtype=int) if n > 2 else jnp.zeros((), int)
-        x0, x1 = x[i], x[i + 1]
-        h = x1 - x0
-        a, b = x1 - q, q - x0
-        inside = (
-            M[i] * a**3 / (6 * h)
-            + M[i + 1] * b**3 / (6 * h)
-            + (y[i] / h - M[i] * h / 6) * a
-            + (y[i + 1] / h - M[i + 1] * h / 6) * b
-        )
-        h0, h1 = x[1] - x[0], x[-1] - x[-2]
-        s0 = (y[1] - y[0]) / h0 - h0 * M[1] / 6
-        s1 = (y[-1] - y[-2]) / h1 + h1 * M[-2] / 6
-        below = y[0] + s0 * (q - x[0])
-        above = y[-1] + s1 * (q - x[-1])
-        return jnp.where(q < x[0], below, jnp.where(q > x[-1], above, inside))
+        return _spline(self.x, self.y, self.M, q)
+
+
+def _spline(x, y, M, q):
+    """The natural cubic spline with knots ``x``, values ``y`` and curvatures ``M`` at
+    ``q``, linear beyond the ends (:class:`Curve`)."""
+    n = x.shape[0]
+    # The interval: the number of inner knots at or below q (a comparison per knot,
+    # which vectorises; a binary search is a loop per evaluation).
+    i = jnp.sum(q >= x[1:-1], dtype=int) if n > 2 else jnp.zeros((), int)
+    x0, x1 = x[i], x[i + 1]
+    h = x1 - x0
+    a, b = x1 - q, q - x0
+    inside = (
+        M[i] * a**3 / (6 * h)
+        + M[i + 1] * b**3 / (6 * h)
+        + (y[i] / h - M[i] * h / 6) * a
+        + (y[i + 1] / h - M[i + 1] * h / 6) * b
+    )
+    h0, h1 = x[1] - x[0], x[-1] - x[-2]
+    s0 = (y[1] - y[0]) / h0 - h0 * M[1] / 6
+    s1 = (y[-1] - y[-2]) / h1 + h1 * M[-2] / 6
+    below = y[0] + s0 * (q - x[0])
+    above = y[-1] + s1 * (q - x[-1])
+    return jnp.where(q < x[0], below, jnp.where(q > x[-1], above, inside))
+
+
+def evaluate(curves, q):
+    """``[c(q_k) for c, q_k in zip(curves, q)]`` as one array (``q``: (m,)), the curves with
+    the same number of knots evaluated together (one trace of the spline per knot count,
+    not one per curve)."""
+    out = jnp.zeros(len(curves), q.dtype)
+    sizes = sorted({c.x.shape[0] for c in curves})
+    for n in sizes:
+        idx = [k for k, c in enumerate(curves) if c.x.shape[0] == n]
+        x, y, M = (jnp.stack([getattr(curves[k], a) for k in idx]) for a in ("x", "y", "M"))
+        sel = np.asarray(idx)
+        out = out.at[sel].set(jax.vmap(_spline)(x, y, M, q[sel]))
+    return out
 
 
 def natural_spline_curvatures(x, y):

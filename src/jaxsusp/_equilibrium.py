@@ -1,4 +1,5 @@
-"""Static equilibrium of the axle, solved with optimistix and its implicit adjoint.
+"""Static equilibrium of the axle, solved with an optimistix root find and differentiated
+implicitly with the solver's own factors (:func:`_root`).
 
 The full formulation (every body free, every joint with its multipliers), with its internal
 scaling:
@@ -70,9 +71,18 @@ from ._model import (
     batch_residual,
     extended,
     grouped,
+    line_forces,
+    line_lengths,
+    split_lines,
 )
 from ._rotation import exp_so3, left_jacobian
-from ._solver import DampedNewton, Factors, SolverJacobianSolve, solution_factors
+from ._solver import (
+    DampedNewton,
+    Factors,
+    SolverJacobianSolve,
+    local_solve,
+    solution_factors,
+)
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
@@ -211,8 +221,10 @@ def geometry(model: Model, ref: Poses, dq):
     egroups, erest = grouped(model.elements, BATCHED_ELEMENTS)
     poses = compose(ref, dq)
     ext = extended(model, poses)
+    lines, others = split_lines(erest)
     d = tuple(batch_deflection(k, model, ext, es) for k, es in egroups)
-    d += tuple(e.deflection(model, poses) for e in erest)
+    d += (line_lengths(model, ext, lines),) if lines else ()
+    d += tuple(e.deflection(model, poses) for e in others)
     g = tuple(batch_residual(k, model, ext, js) for k, js in jgroups)
     g += tuple(j.residual(model, poses) for j in jrest)
     u = poses.p[rack, 1] - rack_y0
@@ -231,7 +243,11 @@ def generalized_forces(model: Model, ref: Poses, dq, lam, up, phi_sw, loads: Loa
     (d, g, u, zc), vjp, poses = jax.vjp(lambda q: geometry(model, ref, q), dq, has_aux=True)
     ng = len(egroups)
     cot_d = tuple(-batch_force(k, es, di) for (k, es), di in zip(egroups, d[:ng]))
-    cot_d += tuple(-e.force(di) for e, di in zip(erest, d[ng:]))
+    lines, others = split_lines(erest)
+    if lines:
+        cot_d += (-line_forces(lines, d[ng]),)
+        ng += 1
+    cot_d += tuple(-e.force(di) for e, di in zip(others, d[ng:]))
     offs = [0]
     for gi in g:
         offs.append(offs[-1] + gi.shape[0])
@@ -516,35 +532,15 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
     after the continuation)."""
     ref = model.design_poses() if init is None else init.poses
     y0 = _initial_reduced(model, init)
-    merit_w, tol_w = _row_weights(model)
-    tree = reduced.tree_of(model)
-    sol = optx.root_find(
-        _residual_reduced,
-        DampedNewton(
-            n_bodies=model.n_bodies,
-            rotations_first=True,
-            n_motion=tree.nz,
-            atol=ATOL,
-            jacobian=_newton_jacobian,
-            weights=merit_w,
-            tol_weights=tol_w,
-            refuse=max_rate(model) > RESOLVABLE_RATE,
-            local=True,
-        ),
-        y0,
-        args=(model, ref, drivers, loads),
-        options=None if factors is None else {"factors": factors, "fresh": fresh},
-        adjoint=optx.ImplicitAdjoint(linear_solver=SolverJacobianSolve()),
-        max_steps=max_steps,
-        throw=False,
-    )
-    z, lam_kept, up, phi = _unpack_reduced(model, sol.value)
+    _, tol_w = _row_weights(model)
+    y, fac, newton = _root((model, ref, drivers, loads), y0, factors, fresh, max_steps=max_steps)
+    z, lam_kept, up, phi = _unpack_reduced(model, y)
     poses = reduced.poses(model, ref, z)
     # The solver's last residual (at the returned y, weighed as in the convergence test),
     # without evaluating the residual again.
-    res = jnp.max(jnp.abs(sol.state.f * tol_w))
+    res = jnp.max(jnp.abs(newton.f * tol_w))
     result = optx.RESULTS.where(
-        jnp.isfinite(res) & (res < 10 * ATOL), sol.result, optx.RESULTS.nonlinear_divergence
+        jnp.isfinite(res) & (res < 10 * ATOL), newton.result, optx.RESULTS.nonlinear_divergence
     )
     if multipliers:
         lam = _full_multipliers(model, poses, lam_kept, up, phi, loads)
@@ -560,10 +556,68 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
         loads=loads,
         result=result,
         residual=res,
-        steps=sol.state.newton,
-        chords=sol.state.chords,
+        steps=newton.newton,
+        chords=newton.chords,
     )
-    return state, solution_factors(sol.state.factors, sol.value, model.n_bodies)
+    return state, solution_factors(fac, y, model.n_bodies)
+
+
+class _Outcome(eqx.Module):
+    """What a root find reports besides its root and factors."""
+
+    f: Array  # the last residual
+    result: optx.RESULTS
+    newton: Array  # Newton steps
+    chords: Array
+
+
+@eqx.filter_custom_jvp
+def _root(args, y0, factors, fresh, *, max_steps):
+    """The root of :func:`_residual_reduced` (``args = (model, ref, drivers, loads)``) by
+    :class:`~jaxsusp._solver.DampedNewton` from `y0`, the factors of its Jacobian there (in
+    the solve's coordinates) and an :class:`_Outcome`. Differentiated implicitly with those
+    factors (:func:`_root_jvp`)."""
+    model = args[0]
+    merit_w, tol_w = _row_weights(model)
+    sol = optx.root_find(
+        _residual_reduced,
+        DampedNewton(
+            n_bodies=model.n_bodies,
+            rotations_first=True,
+            n_motion=reduced.tree_of(model).nz,
+            atol=ATOL,
+            jacobian=_newton_jacobian,
+            weights=merit_w,
+            tol_weights=tol_w,
+            refuse=max_rate(model) > RESOLVABLE_RATE,
+            local=True,
+        ),
+        y0,
+        args=args,
+        options=None if factors is None else {"factors": factors, "fresh": fresh},
+        # Never differentiated: `_root_jvp` is the derivative.
+        adjoint=optx.ImplicitAdjoint(linear_solver=SolverJacobianSolve()),
+        max_steps=max_steps,
+        throw=False,
+    )
+    st = sol.state
+    return sol.value, st.factors, _Outcome(st.f, sol.result, st.newton, st.chords)
+
+
+@_root.def_jvp
+def _root_jvp(primals, tangents, *, max_steps):
+    """Implicit differentiation of the root ``f(y*, args) = 0``: ``dy* = -(df/dy)^-1
+    (df/dargs . t)``, with ``(df/dy)^-1`` from the solver's own factors of its last Jacobian
+    (:func:`jaxsusp._solver.local_solve`; the one the compliance matrix uses), so no
+    Jacobian or factorisation is formed for the derivative. Linear in the tangents, so
+    reverse mode transposes it (the factors' solve transposed)."""
+    args, y0, factors, fresh = primals
+    out = _root(args, y0, factors, fresh, max_steps=max_steps)
+    y, fac = out[0], jax.lax.stop_gradient(out[1])
+    _, df = eqx.filter_jvp(lambda a: _residual_reduced(y, a), (args,), (tangents[0],))
+    none = jax.tree_util.tree_map(lambda _: None, out[1:])  # factors and outcome: constants
+    dy = None if df is None else -local_solve(fac, df)
+    return out, (dy, *none)
 
 
 def blank_factors(model: Model) -> Factors:

@@ -19,9 +19,10 @@ import abc
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-from ._curves import Curve, smooth_ramp
+from ._curves import Curve, evaluate, smooth_ramp
 from ._rotation import log_so3
 
 CHASSIS = -1
@@ -539,12 +540,69 @@ def batch_force(kind, elems, d):
     if kind is Bushing:
         rates = jnp.stack([jnp.concatenate([e.k, e.kt]) for e in elems])
         f = rates * d
-        for n, e in enumerate(elems):
-            for a, c in enumerate(e.curves):
-                if c is not None:
-                    f = f.at[n, a].set(c(d[n, a]))
+        at = [(n, a) for n, e in enumerate(elems) for a, c in enumerate(e.curves) if c is not None]
+        if at:
+            n, a = np.asarray(at).T
+            f = f.at[n, a].set(evaluate([elems[k].curves[b] for k, b in at], d[n, a]))
         return f
     raise TypeError(kind)
+
+
+LINE_ELEMENTS = (CoilSpring, Stop)
+
+
+def split_lines(elems):
+    """``(lines, others)``: the springs and stops among `elems` (evaluated together by
+    :func:`line_lengths` and :func:`line_forces`) and the rest, in their order."""
+    lines = [e for e in elems if isinstance(e, LINE_ELEMENTS)]
+    return lines, [e for e in elems if not isinstance(e, LINE_ELEMENTS)]
+
+
+def line_lengths(model: Model, ext, lines):
+    """Lengths (m,) of springs and stops between their two points (``ext``: :func:`extended`)."""
+    xi = _world_points(ext, [e.i for e in lines], _points(model, [e.key_i for e in lines]))
+    xj = _world_points(ext, [e.j for e in lines], _points(model, [e.key_j for e in lines]))
+    d = xi - xj
+    return jnp.sqrt(jnp.sum(d * d, axis=-1))
+
+
+def line_forces(lines, L):
+    """``dV/dL`` (m,) of springs and stops at lengths ``L`` (m,), each as its ``force``,
+    evaluated together: the same arithmetic, one trace per kind and law."""
+    out = jnp.zeros(len(lines), L.dtype)
+
+    def kinds(cls, curve):
+        return np.asarray(
+            [
+                k
+                for k, e in enumerate(lines)
+                if isinstance(e, cls) and (e.curve is not None) == curve
+            ],
+            int,
+        )
+
+    def leaf(idx, name):
+        return jnp.stack([jnp.asarray(getattr(lines[k], name), L.dtype) for k in idx])
+
+    for curve in (False, True):
+        idx = kinds(CoilSpring, curve)
+        if idx.size:
+            c = leaf(idx, "L_design") - L[idx]
+            if curve:
+                f = evaluate([lines[k].curve for k in idx], c)
+            else:
+                f = leaf(idx, "preload") + leaf(idx, "rate") * c
+            out = out.at[idx].set(-f)
+        idx = kinds(Stop, curve)
+        if idx.size:
+            bump = np.asarray([lines[k].kind == "bump" for k in idx])
+            gap = leaf(idx, "L_design") - L[idx]
+            travel = jnp.where(bump, gap, -gap)
+            pen = smooth_ramp(travel - leaf(idx, "clearance"), leaf(idx, "width"))
+            f = evaluate([lines[k].curve for k in idx], pen) if curve else leaf(idx, "rate") * pen
+            # Bump stops push the ends apart (dV/dL < 0), rebound stops pull them together.
+            out = out.at[idx].set(jnp.where(bump, -f, f))
+    return out
 
 
 BATCHED_JOINTS = (Spherical, Distance)

@@ -254,8 +254,8 @@ def optimisation_cases(sec: Section, cfg: Section) -> dict:
 def errors_as_nan():
     """Trace with equinox's runtime errors as NaN instead of host callbacks.
 
-    The implicit adjoint's linear solve (``lineax.linear_solve(..., throw=True)`` inside
-    optimistix) checks its result with ``eqx.error_if``, which in its default "raise" mode is a
+    Equinox's runtime checks (``eqx.error_if``: a solve with ``throw=True`` under ``jit``,
+    lineax's and optimistix's own checks) are, in their default "raise" mode, a
     host callback; a compiled function with a host callback cannot be stored in the persistent
     XLA cache, so every run would recompile the gradient (minutes). In "nan" mode a failed
     solve gives NaN, which the optimiser treats as a rejected step, as it does a sweep that

@@ -54,9 +54,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._assembly import _hess, _skew
+from ._assembly import _hess
 from ._model import CHASSIS, Poses, Spherical
-from ._rotation import exp_so3
+from ._rotation import exp_so3, skew
 
 ROOT = -2
 
@@ -309,7 +309,7 @@ def tangent_values(model, P: Poses):
         .at[pair_of]
         .add(s[:, None] * _levers(model, tree, P.R))
     )
-    return jnp.concatenate([head, (-_skew(lev)).reshape(-1)])
+    return jnp.concatenate([head, (-skew(lev)).reshape(-1)])
 
 
 def reduced_columns(model, n: int, cols: np.ndarray):

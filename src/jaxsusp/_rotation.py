@@ -6,6 +6,7 @@ solver evaluates them most: body poses are updated with rotation increments
 """
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 # Below this squared angle the closed forms are replaced by Taylor series. The series are
@@ -13,11 +14,16 @@ from jaxtyping import Array, Float
 _SMALL2 = 1e-6
 
 
-def skew(v: Float[Array, "3"]) -> Float[Array, "3 3"]:
-    """The matrix ``[v]x`` with ``[v]x @ w == cross(v, w)``."""
-    x, y, z = v[0], v[1], v[2]
-    zero = jnp.zeros_like(x)
-    return jnp.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
+# [v]x = -eps_ijk v_k: one contraction with a constant (a small trace, and batched it is one
+# dot) instead of nine scalars assembled into a matrix.
+LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    LEVI_CIVITA[_i, _j, _k], LEVI_CIVITA[_j, _i, _k] = 1.0, -1.0
+
+
+def skew(v: Float[Array, "... 3"]) -> Float[Array, "... 3 3"]:
+    """The matrix ``[v]x`` with ``[v]x @ w == cross(v, w)`` (of each vector in ``v``)."""
+    return jnp.einsum("ijk,...k->...ij", -LEVI_CIVITA, v)
 
 
 def _safe_t2(t2):

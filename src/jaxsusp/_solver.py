@@ -1,8 +1,9 @@
 """Newton's method with a backtracking line search, as an optimistix root finder.
 
-It plugs into ``optx.root_find`` so that the solution is differentiated with
-``optx.ImplicitAdjoint`` (the iterations are never differentiated); the adjoint's linear
-solves use the solver's own Jacobian (:class:`SolverJacobianSolve`).
+It plugs into ``optx.root_find``. The axle's solves are differentiated implicitly with the
+solver's own factors (``jaxsusp._equilibrium._root``); for other root finds with
+``optx.ImplicitAdjoint``, :class:`SolverJacobianSolve` does the adjoint's linear solves with
+the solver's own Jacobian (the iterations are never differentiated either way).
 
 A step is a Newton step with the factors at hand (with a line search), then chord steps
 with the same factors (one residual each, kept while each cuts the merit norm by at least
