@@ -259,19 +259,22 @@ def bench_gradient(name, model, n_steps, fd_vars, log) -> dict:
         grad, gtr, gco, gmem = compile_fn(jax.value_and_grad(J), delta)
     tf, _ = run_time(fwd, delta)
     tg, (_, g) = run_time(grad, delta)
-    # Central differences of the same compiled forward sweep, on `fd_vars` coordinates.
+    # Central differences of the same compiled forward sweep, on the `fd_vars` coordinates
+    # with the largest gradient (so that the comparison can fail; many have none).
     keys = sorted(delta)
+    flat = np.abs(np.asarray([float(g[kk][a]) for kk in keys for a in range(3)]))
+    picked = [int(i) for i in np.argsort(-flat, kind="stable")[:fd_vars]]
     h = 1e-6  # m
     t = time.perf_counter()
     fd = []
-    for k in range(fd_vars):
+    for k in picked:
         key, axis = keys[k // 3], k % 3
         e = {kk: jnp.zeros(3) for kk in keys}
         ep = dict(e, **{key: e[key].at[axis].set(h)})
         em = dict(e, **{key: e[key].at[axis].set(-h)})
         fd.append((float(fwd(ep)) - float(fwd(em))) / (2 * h))
     t_fd = (time.perf_counter() - t) / fd_vars * n
-    ad = [float(g[keys[k // 3]][k % 3]) for k in range(fd_vars)]
+    ad = [float(g[keys[k // 3]][k % 3]) for k in picked]
     scale = max(1e-30, max(abs(x) for x in ad))
     fd_err = max(abs(a - b) for a, b in zip(ad, fd)) / scale
     out = {
