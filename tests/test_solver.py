@@ -18,9 +18,15 @@ import pytest
 
 import jaxsusp
 from conftest import CONFIGS
-from jaxsusp._linalg import lu_factor, lu_solve_transposed
+from jaxsusp._linalg import factor, factor_solve, lu_factor, lu_solve_transposed, plain_jax
 from jaxsusp._rotation import left_jacobian_inverse
-from jaxsusp._solver import DampedNewton, Factors, SolverJacobianSolve, local_solve
+from jaxsusp._solver import (
+    DampedNewton,
+    Factors,
+    SolverJacobianSolve,
+    blank_factors,
+    local_solve,
+)
 
 
 def test_plain_transposed_solve_matches_numpy():
@@ -109,3 +115,18 @@ def test_solves_take_chord_steps():
     assert bool(b.converged) and int(b.chords) >= 1 and int(b.steps) <= 2
     assert float(b.residual) < 1e-12
     np.testing.assert_allclose(np.asarray(b.poses.p), np.asarray(ref.poses.p), atol=1e-11)
+
+
+def test_blank_factors_match_factor_in_either_mode():
+    """A sweep's carry starts with placeholder factors: they must have the types of
+    `factor`'s in the linear-algebra mode being traced, whatever mode was traced before
+    (plain JAX's permutation is the default int, LAPACK's pivots int32), and solve as the
+    identity."""
+    A = 2.0 * jnp.eye(4)
+    x = jnp.arange(4.0)
+    for plain in (True, False, True, False):
+        with plain_jax(plain):
+            _, piv = factor(A)
+            b = blank_factors(4, 1, A.dtype, True)
+        assert b.piv.dtype == piv.dtype and b.plain == plain
+        np.testing.assert_array_equal(factor_solve((b.lu, b.piv), x, plain=plain), x)

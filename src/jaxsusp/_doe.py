@@ -253,14 +253,16 @@ def _status(problem, out, i) -> str:
         if bad.size:
             s = bad[0]
             steps = int(out["newton_steps"][i][k, s])
+            res = float(out["residual"][i][k, s])
+            # A refused solve never evaluates its residual (reported as inf).
             why = (
                 f": a rate above {RESOLVABLE_RATE:.0e} N/m, more than float64 resolves"
-                if steps == 0
+                if steps == 0 and math.isinf(res)
                 else ""
             )
             return (
                 f"failed: load case '{c.name}' step {s + 1} of {c.n} did not converge "
-                f"(residual {out['residual'][i][k, s]:.3g} after {steps} Newton steps{why})"
+                f"(residual {res:.3g} after {steps} Newton steps{why})"
             )
     if not math.isfinite(float(out["f"][i])):
         return "failed: the objective is not finite"

@@ -109,10 +109,13 @@ def blank_factors(n: int, n_bodies: int, dtype, rotations_first: bool) -> Factor
     """Placeholder factors (the identity) with the structure of :func:`factor`'s: what a
     solve that forms its own first Jacobian is given (``options={"fresh": True}``), e.g. the
     first row of a scan whose carry holds the factors."""
-    piv = jax.eval_shape(factor, jax.ShapeDtypeStruct((n, n), dtype))[1]
+    # No pivoting: LAPACK's pivot swaps (int32) or plain JAX's permutation (default int).
+    # (Not `jax.eval_shape(factor, ...)`: its trace cache ignores the linear-algebra mode.)
+    plain = is_plain()
+    piv = jnp.arange(n) if plain else jnp.arange(n, dtype=jnp.int32)
     lu = jnp.eye(n, dtype=dtype)
     T = jnp.broadcast_to(jnp.eye(3, dtype=dtype), (n_bodies, 3, 3))
-    return Factors(lu, jnp.arange(n, dtype=piv.dtype), T, is_plain(), rotations_first)
+    return Factors(lu, piv, T, plain, rotations_first)
 
 
 class _NewtonState(eqx.Module):
@@ -332,7 +335,9 @@ class DampedNewton(optx.AbstractRootFinder):
             optx.RESULTS.promote(lx.RESULTS.singular),
         )
         new_y = jnp.where(finite, new_y, y)
-        f_new = jnp.where(finite, f_new, fx)
+        # A failed step keeps the last residual; the first step has none but its own (which
+        # is then reported, e.g. NaN from NaN parameters).
+        f_new = jnp.where(finite | first, f_new, fx)
         # The Jacobian at the accepted point, factorised: the next step's, or (at the
         # solution) the one the compliance matrix and the next operating point use.
         # Fresh factors are in this solve's coordinates (T = I, or J_l^-1 with `local`); the
