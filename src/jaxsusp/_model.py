@@ -283,13 +283,10 @@ class CoilSpring(AbstractElement):
         return jnp.stack([_length(model, poses, self.i, self.key_i, self.j, self.key_j)])
 
     def compressive_force(self, L):
-        c = self.L_design - L
-        if self.curve is not None:
-            return self.curve(c)
-        return self.preload + self.rate * c
+        return -line_forces([self], jnp.reshape(L, (1,)))[0]
 
     def force(self, d):
-        return -self.compressive_force(d)
+        return line_forces([self], d)
 
 
 class Stop(AbstractElement):
@@ -316,14 +313,11 @@ class Stop(AbstractElement):
         return jnp.stack([_length(model, poses, self.i, self.key_i, self.j, self.key_j)])
 
     def stop_force(self, L):
-        travel = (self.L_design - L) if self.kind == "bump" else (L - self.L_design)
-        pen = smooth_ramp(travel - self.clearance, self.width)
-        return self.curve(pen) if self.curve is not None else self.rate * pen
+        f = line_forces([self], jnp.reshape(L, (1,)))[0]
+        return -f if self.kind == "bump" else f
 
     def force(self, d):
-        f = self.stop_force(d[0])
-        # Bump stop pushes the ends apart (dV/dL < 0), rebound stop pulls them together.
-        return jnp.stack([-f if self.kind == "bump" else f])
+        return line_forces([self], d)
 
 
 class TorsionBar(AbstractElement):
@@ -567,8 +561,11 @@ def line_lengths(model: Model, ext, lines):
 
 
 def line_forces(lines, L):
-    """``dV/dL`` (m,) of springs and stops at lengths ``L`` (m,), each as its ``force``,
-    evaluated together: the same arithmetic, one trace per kind and law."""
+    """``dV/dL`` (m,) of springs and stops at lengths ``L`` (m,), evaluated together (one
+    trace per kind and law): the law of every spring and stop (their ``force``,
+    ``compressive_force`` and ``stop_force`` call this). A spring's compressive force is
+    ``preload + rate * compression`` or ``curve(compression)``; a stop's is ``rate * pen`` or
+    ``curve(pen)`` with ``pen`` the smoothed penetration past its clearance."""
     out = jnp.zeros(len(lines), L.dtype)
 
     def kinds(cls, curve):
