@@ -43,7 +43,7 @@ import jax.numpy as jnp
 
 from ._equilibrium import MM
 from ._linalg import solve
-from ._rotation import exp_so3
+from ._rotation import skew
 
 RAD2DEG = 180.0 / jnp.pi
 DEFAULT_VEHICLE = {
@@ -67,8 +67,9 @@ def toe_camber(s):
 
 
 def alignment_rows(s):
-    """d(toe, camber)/d(rotation increment about the global axes), (2, 3)."""
-    return jax.jacfwd(lambda th: toe_camber(exp_so3(th) @ s))(jnp.zeros(3))
+    """d(toe, camber)/d(rotation increment about the global axes), (2, 3): a rotation
+    ``theta`` moves the axis by ``theta x s = -[s]x theta``."""
+    return jax.jacfwd(toe_camber)(s) @ -skew(s)
 
 
 def _travel(Cs, v):

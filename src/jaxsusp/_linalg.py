@@ -96,11 +96,34 @@ def is_plain() -> bool:
     return _PLAIN[0]
 
 
+def small_solve(A, b):
+    """``A x = b`` for a small static size (`b`: (n,) or (n, m)): Gaussian elimination with
+    partial pivoting unrolled over static indices (no loop, a few operations per entry)."""
+    n = A.shape[-1]
+    x = b[:, None] if b.ndim == 1 else b
+    idx = jnp.arange(n)
+    for k in range(n - 1):
+        p = k + jnp.argmax(jnp.abs(A[k:, k]))
+        swap = jnp.where(idx == k, p, jnp.where(idx == p, k, idx))
+        A, x = A[swap], x[swap]
+        lk = A[k + 1 :, k] / A[k, k]
+        A = A.at[k + 1 :, k + 1 :].add(-lk[:, None] * A[k, k + 1 :])
+        x = x.at[k + 1 :].add(-lk[:, None] * x[k])
+    rows = [x[n - 1] / A[n - 1, n - 1]]
+    for i in range(n - 2, -1, -1):
+        rest = jnp.stack(rows[::-1])
+        rows.append((x[i] - A[i, i + 1 :] @ rest) / A[i, i])
+    out = jnp.stack(rows[::-1])
+    return out[:, 0] if b.ndim == 1 else out
+
+
 def solve(A, b):
     """``A x = b`` (`b`: (n,) or (n, m)). Systems of up to 8 unknowns (e.g. the compliance
-    matrix's 3 x 3 driver block) are always solved in plain JAX: no LAPACK call that a batch
-    would split over the thread pool (see :func:`factor`)."""
-    if _PLAIN[0] or A.shape[-1] <= 8:
+    matrix's 3 x 3 driver block) are always solved in plain JAX (:func:`small_solve`): no
+    LAPACK call that a batch would split over the thread pool (see :func:`factor`)."""
+    if A.shape[-1] <= 8:
+        return small_solve(A, b)
+    if _PLAIN[0]:
         return lu_solve(*lu_factor(A), b)
     return jnp.linalg.solve(A, b)
 
