@@ -34,6 +34,11 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("JAXSUSP_NO_CACHE", "1")  # compile times are cold ones
+# One CPU device per core, for the batches split over the devices (jaxsusp.batched); the
+# single-device figures run on the first. Set before JAX starts; an explicit count is kept.
+if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    _count = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _count).strip()
 
 import equinox as eqx  # noqa: E402
 import jax  # noqa: E402
@@ -51,6 +56,7 @@ from jaxsusp._sparse import n_colours  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = ("double_wishbone", "macpherson", "multilink_front")
 MAX_STEPS = 64
+SHARD_CHUNK = 16  # designs per vmap on each device in the batches split over the devices
 
 
 # --------------------------------------------------------------------------- helpers
@@ -187,6 +193,30 @@ def batches_only(out, one, model, n_steps, batches, log, name):
         }
         log(
             f"  {name}: vmap over {b:5d} designs: {b * n_steps / t:8.0f} op/s "
+            f"(compile {tr + co:.0f} s, run {t:.2f} s)"
+        )
+    # The same batches split over the CPU devices, in chunks (jaxsusp.batched).
+    devs = jax.devices()
+    out["sharded"] = {"devices": len(devs), "chunk": SHARD_CHUNK, "batches": {}}
+    for b in batches:
+        run = jaxsusp.batched(one, chunk=SHARD_CHUNK)
+        bp = run.padded_size(b)
+        pts_p = designs(model, bp)
+        compiled, tr, co, mem = compile_fn(run.compiled, pts_p)
+        t, res = run_time(compiled, pts_p, min_time=0.5, max_reps=3)
+        conv = float(np.mean(np.asarray(res[2], dtype=float)))
+        out["sharded"]["batches"][str(b)] = {
+            "padded_to": bp,
+            "trace_s": tr,
+            "compile_s": co,
+            "run_s": t,
+            "points_per_s": b * n_steps / t,
+            "converged_fraction": conv,
+            **_iterations(res),
+        }
+        log(
+            f"  {name}: batched over {len(devs)} devices, chunks of {SHARD_CHUNK}, {b:5d} designs"
+            f"{f' (padded to {bp})' if bp != b else ''}: {b * n_steps / t:8.0f} op/s "
             f"(compile {tr + co:.0f} s, run {t:.2f} s)"
         )
     out["peak_rss_mib"] = peak_rss_mib()
@@ -537,7 +567,8 @@ def _f(x, fmt, unit=""):
 def print_table(results, log):
     log("")
     log(
-        f"{'template':16s} {'1 sweep':>8s} {'best vmap':>13s} {'SciPy+FD':>9s} {'API loop':>9s}"
+        f"{'template':16s} {'1 sweep':>8s} {'best vmap':>13s} {'best split':>13s}"
+        f" {'SciPy+FD':>9s} {'API loop':>9s}"
         f" {'vmap/SciPy':>10s} {'grad/fwd':>8s} {'compile':>7s} {'peak RSS':>9s}"
     )
     for name, r in results["templates"].items():
@@ -548,6 +579,7 @@ def print_table(results, log):
         log(
             f"{name:16s} {_f(single and single['points_per_s'], '6.0f', '/s'):>8s}"
             f" {best[1]['points_per_s']:6.0f}/s@{best[0]:<5s}"
+            f" {_best_split(th):>13s}"
             f" {base['scipy_points_per_s']:7.2f}/s"
             f" {_f(base.get('api_points_per_s'), '7.1f', '/s'):>9s}"
             f" {r['ratios']['batched_over_scipy']:9.0f}x"
@@ -556,7 +588,15 @@ def print_table(results, log):
         )
     log("(op/s: operating points per second, each the equilibrium, the 18 x 18 compliance")
     log(" matrix and every characteristic value; compile: tracing + XLA compile of one sweep,")
-    log(" not in op/s)")
+    log(" not in op/s; split: the batch over every CPU device in chunks, jaxsusp.batched)")
+
+
+def _best_split(th) -> str:
+    sh = th.get("sharded", {}).get("batches")
+    if not sh:
+        return "–"
+    k, v = max(sh.items(), key=lambda kv: kv[1]["points_per_s"])
+    return f"{v['points_per_s']:6.0f}/s@{k:<5s}"
 
 
 def markdown(results) -> str:
@@ -599,6 +639,31 @@ def markdown(results) -> str:
             + f" | {_f(comp_1, '.0f', ' s')} / {comp_b:.0f} s"
             + f" | {_f(big['xla_mib'], '.0f', ' MiB')} |"
         )
+    split = {
+        n: r["throughput"]["sharded"]
+        for n, r in results["templates"].items()
+        if r["throughput"].get("sharded", {}).get("batches")
+    }
+    if split:
+        first = next(iter(split.values()))
+        lines += [
+            "",
+            f"Batches split over {first['devices']} CPU devices, {first['chunk']} designs per "
+            "chunk (`jaxsusp.batched`), op/s (compile):",
+            "",
+            "| template | 16 | 256 | 1024 | converged |",
+            "|---|---|---|---|---|",
+        ]
+        for name, sh in split.items():
+            b = sh["batches"]
+            cells = [
+                f"{b[k]['points_per_s']:.0f} ({b[k]['trace_s'] + b[k]['compile_s']:.0f} s)"
+                if k in b
+                else "–"
+                for k in ("16", "256", "1024")
+            ]
+            conv = min(v["converged_fraction"] for v in b.values())
+            lines.append(f"| {name} | " + " | ".join(cells) + f" | {conv:.0%} |")
     lines += [
         "",
         "| template | SciPy + FD C | jaxsusp per point (API loop) | op by op (no jit) "

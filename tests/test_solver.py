@@ -39,6 +39,24 @@ def test_plain_transposed_solve_matches_numpy():
 
 
 @pytest.mark.parametrize("plain", [False, True])
+def test_factor_solve_matches_numpy_alone_and_batched(plain):
+    """Either mode's factors (LAPACK's pivots turned into a permutation, or plain JAX's)
+    solve by substitution, plain and transposed, one matrix or a batch of them."""
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(3, 12, 12))
+    b = rng.normal(size=(3, 12, 2))
+    with plain_jax(plain):
+        fac = jax.vmap(factor)(jnp.asarray(A))
+        x = jax.vmap(factor_solve)(fac, jnp.asarray(b))
+        xt = jax.vmap(lambda f, r: factor_solve(f, r, transpose=True))(fac, jnp.asarray(b))
+        x0 = factor_solve(factor(jnp.asarray(A[0])), jnp.asarray(b[0]))
+    np.testing.assert_allclose(np.asarray(x), np.linalg.solve(A, b), rtol=1e-11, atol=1e-12)
+    At = np.swapaxes(A, 1, 2)
+    np.testing.assert_allclose(np.asarray(xt), np.linalg.solve(At, b), rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(x0), np.asarray(x[0]), rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("plain", [False, True])
 def test_local_solve_transpose_is_the_transpose(plain):
     rng = np.random.default_rng(4)
     nb, extra = 2, 3
@@ -46,10 +64,8 @@ def test_local_solve_transpose_is_the_transpose(plain):
     J = jnp.asarray(rng.normal(size=(n, n)) + 4 * np.eye(n))
     theta = jnp.asarray(rng.normal(size=(nb, 3)) * 0.3)
     T = jax.vmap(left_jacobian_inverse)(theta)
-    if plain:
-        lu, piv = lu_factor(J)
-    else:
-        lu, piv = jax.scipy.linalg.lu_factor(J)
+    with plain_jax(plain):
+        lu, piv = factor(J)
     f = Factors(lu, piv, T, plain)
     # The matrices of both solves, column by column.
     eye = jnp.eye(n)

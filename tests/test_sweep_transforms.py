@@ -1,7 +1,8 @@
 """A load-case sweep is vmap-able over designs and differentiable end to end.
 
-A vmapped sweep over two designs against the two sweeps run one by one; a sweep solved in
-pieces against one piece. (Gradients through a whole sweep: ``test_gradients.py``.)
+A vmapped sweep over two designs against the two sweeps run one by one, and against the same
+batch split over two CPU devices (``jaxsusp.batched``); a sweep solved in pieces against one
+piece. (Gradients through a whole sweep: ``test_gradients.py``.)
 """
 
 import equinox as eqx
@@ -53,6 +54,26 @@ def test_vmap_over_designs_equals_one_by_one(model):
         abs(float(batched.values["left"]["r_k_mm"][0, 0] - batched.values["left"]["r_k_mm"][1, 0]))
         > 0.1
     )
+    # The same batch (and a third design, so that it is padded) split over two CPU devices,
+    # one design per chunk: the solver's LAPACK LU and plain-JAX solves do not hang there,
+    # and every design gets its own result.
+    split = jaxsusp.batched(
+        lambda th: jaxsusp.run(with_design(model, th), CASE, throw=False),
+        chunk=1,
+        devices=jax.devices()[:2],
+    )
+    assert len(jax.devices()) >= 2 and split.padded_size(3) == 4
+    out = split(jnp.concatenate([thetas, thetas[:1] + jnp.array([[0.002, 0.0]])]))
+    assert out.values["left"]["r_k_mm"].shape[0] == 3 and bool(jnp.all(out.converged))
+    for key in ("r_k_mm", "r_e_mm", "toe_deg", "wheel_rate_N_per_mm"):
+        np.testing.assert_allclose(
+            np.asarray(out.values["left"][key][:2]),
+            np.asarray(batched.values["left"][key]),
+            rtol=1e-12,
+            atol=1e-12,
+        )
+    r_k = out.values["left"]["r_k_mm"]
+    assert abs(float(r_k[2, 0] - r_k[0, 0])) > 1e-3
 
 
 def test_chunked_sweep_equals_one_piece(model):

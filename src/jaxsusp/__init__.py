@@ -9,6 +9,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from ._batch import batched as batched  # noqa: E402
 from ._characteristics import SIDE_KEYS as SIDE_KEYS  # noqa: E402
 from ._characteristics import characteristics as characteristics  # noqa: E402
 from ._chrono import ChronoWarning as ChronoWarning  # noqa: E402

@@ -1,13 +1,16 @@
 """Dense linear solves, through LAPACK or in plain JAX.
 
-On the CPU, jaxlib runs a batched LU (``vmap`` of a solve) as a LAPACK custom call that splits
-the batch over XLA's intra-op thread pool from a thread of that same pool and waits for the
-pieces. With several CPU devices executing at once (a sharded DOE batch), every pool thread can
-end up waiting so, and the process hangs (seen with jax 0.10.2 on 2 cores and 2 or 4 devices).
-Inside :func:`plain_jax` the solves of this package are Gaussian elimination with partial
-pivoting written in JAX (``lax.fori_loop``): no custom call, so no hang, and the same
-arithmetic whatever the device count. Outside it they are ``jnp.linalg.solve`` and
-``jax.scipy.linalg.lu_factor``/``lu_solve``, as before. Only tracing is affected.
+On the CPU, jaxlib runs a batched LU or triangular solve (``vmap`` of a solve) as a LAPACK
+custom call that splits the batch over XLA's intra-op thread pool from a thread of that same
+pool and waits for the pieces. With several CPU devices executing at once (a sharded batch),
+every pool thread can end up waiting so, and the process hangs (seen with jax 0.10.2 on 2
+cores and 2 or 4 devices). So the solver's factorisation (:func:`factor`) is one LAPACK LU
+per matrix in a loop, and its solves (:func:`factor_solve`) are forward and back substitution
+in plain JAX (``lax.fori_loop``): the solver's sweeps can be sharded over several CPU devices,
+one per core. Inside :func:`plain_jax` the factorisation too is Gaussian elimination with
+partial pivoting written in JAX (no custom call at all, and the same arithmetic whatever the
+device count), as are the larger systems of :func:`solve`; outside it those are
+``jnp.linalg.solve``. Only tracing is affected.
 """
 
 from __future__ import annotations
@@ -137,7 +140,8 @@ def newton_solve(J, f):
 
 @jax.custom_batching.custom_vmap
 def _lapack_lu(A):
-    return jax.scipy.linalg.lu_factor(A)
+    lu, piv = jax.scipy.linalg.lu_factor(A)
+    return lu, jax.lax.linalg.lu_pivots_to_permutation(piv, A.shape[-1])
 
 
 @_lapack_lu.def_vmap
@@ -155,7 +159,8 @@ def _lapack_lu_vmap(axis_size, in_batched, A):
 
 
 def factor(A):
-    """LU factors of ``A`` for :func:`factor_solve` (LAPACK or plain JAX, as :func:`solve`).
+    """LU factors ``(LU, perm)`` of ``A`` for :func:`factor_solve` (LAPACK, one matrix at a
+    time under ``vmap``, its pivots as a permutation; or plain JAX inside :func:`plain_jax`).
     Not differentiable (the factors are the solver's; their users stop gradients)."""
     A = jax.lax.stop_gradient(A)
     if _PLAIN[0]:
@@ -164,12 +169,12 @@ def factor(A):
 
 
 def factor_solve(factors, b, transpose: bool = False, plain: bool | None = None):
-    """``A^-1 b`` (or ``A^-T b``) from :func:`factor` (`b`: (n,) or (n, m)). `plain`: the
-    mode that made the factors (a permutation vector in plain JAX, LAPACK's pivot swaps
-    otherwise); by default the mode being traced now."""
-    if _PLAIN[0] if plain is None else plain:
-        return (lu_solve_transposed if transpose else lu_solve)(*factors, b)
-    return jax.scipy.linalg.lu_solve(factors, b, trans=1 if transpose else 0)
+    """``A^-1 b`` (or ``A^-T b``) from :func:`factor` (`b`: (n,) or (n, m)), by substitution
+    in plain JAX whichever mode made the factors (both give ``(LU, perm)``; a batched LAPACK
+    triangular solve would split over the thread pool, see the module doc). `plain` is
+    accepted for the factors' record of their mode; the arithmetic does not depend on it."""
+    del plain
+    return (lu_solve_transposed if transpose else lu_solve)(*factors, b)
 
 
 def with_model_linalg(fn):

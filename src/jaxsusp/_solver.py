@@ -109,7 +109,7 @@ def blank_factors(n: int, n_bodies: int, dtype, rotations_first: bool) -> Factor
     """Placeholder factors (the identity) with the structure of :func:`factor`'s: what a
     solve that forms its own first Jacobian is given (``options={"fresh": True}``), e.g. the
     first row of a scan whose carry holds the factors."""
-    # No pivoting: LAPACK's pivot swaps (int32) or plain JAX's permutation (default int).
+    # The identity permutation: int32 from LAPACK's pivots, the default int in plain JAX.
     # (Not `jax.eval_shape(factor, ...)`: its trace cache ignores the linear-algebra mode.)
     plain = is_plain()
     piv = jnp.arange(n) if plain else jnp.arange(n, dtype=jnp.int32)
