@@ -104,7 +104,9 @@ def compile_fn(fn, *args):
 
 def run_time(compiled, *args, min_time=1.0, max_reps=5):
     """Median wall time of a compiled call (at least one call, more while under min_time),
-    and the last output."""
+    and the last output; after one untimed call (a fresh executable's first call also pays
+    for setting it up: the one-sweep figure read 654 op/s without it, 1,082 with it)."""
+    jax.block_until_ready(compiled(*args))
     times = []
     while True:
         t = time.perf_counter()
