@@ -4,8 +4,9 @@
 run, so every ratio compares figures taken side by side on the same machine:
 
 1. throughput: operating points per second (equilibrium + compliance matrix + every
-   characteristic value) of one sweep per template and of ``vmap`` over 1, 16, 256 and 1024
-   designs; tracing and compiling are timed apart from running;
+   characteristic value) of one sweep per template, of ``vmap`` over 1, 16, 256 and 1024
+   designs on one device, and of the same batches split over one CPU device per core in
+   chunks (``jaxsusp.batched``); tracing and compiling are timed apart from running;
 2. gradient: the reverse-mode gradient of a sweep objective with respect to every hardpoint
    coordinate of the axle, as a ratio to the forward sweep, and central finite differences
    of the same compiled forward sweep beside it;
