@@ -106,7 +106,8 @@ def compile_fn(fn, *args):
 def run_time(compiled, *args, min_time=1.0, max_reps=5):
     """Median wall time of a compiled call (at least one call, more while under min_time),
     and the last output; after one untimed call (a fresh executable's first call also pays
-    for setting it up: the one-sweep figure read 654 op/s without it, 1,082 with it)."""
+    for setting it up: the five-link's one-sweep figure read 654 op/s without it, 1,094 with
+    it)."""
     jax.block_until_ready(compiled(*args))
     times = []
     while True:

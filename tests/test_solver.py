@@ -18,7 +18,14 @@ import pytest
 
 import jaxsusp
 from conftest import CONFIGS
-from jaxsusp._linalg import factor, factor_solve, lu_factor, lu_solve_transposed, plain_jax
+from jaxsusp._linalg import (
+    factor,
+    factor_solve,
+    lu_factor,
+    lu_solve_transposed,
+    plain_jax,
+    small_solve,
+)
 from jaxsusp._rotation import left_jacobian_inverse
 from jaxsusp._solver import (
     DampedNewton,
@@ -36,6 +43,29 @@ def test_plain_transposed_solve_matches_numpy():
     lu, perm = lu_factor(jnp.asarray(A))
     x = lu_solve_transposed(lu, perm, jnp.asarray(b))
     np.testing.assert_allclose(np.asarray(x), np.linalg.solve(A.T, b), rtol=1e-12, atol=1e-12)
+
+
+def test_small_solve_pivots_and_matches_numpy():
+    """The unrolled elimination of the small systems (n <= 8: the K&C formulas' 2 x 2 and
+    3 x 3, C's driver block) against numpy, with a leading entry that needs a row swap."""
+    rng = np.random.default_rng(6)
+    for n in range(1, 9):
+        A = rng.normal(size=(n, n))
+        A[0, 0] = 1e-14  # without pivoting the first step would divide by it
+        for b in (rng.normal(size=n), rng.normal(size=(n, 3))):
+            x = small_solve(jnp.asarray(A), jnp.asarray(b))
+            want = np.linalg.solve(A, b)
+            np.testing.assert_allclose(np.asarray(x), want, rtol=1e-10, atol=1e-12)
+
+
+def test_batched_refuses_a_bad_chunk_or_batch():
+    for chunk in (0, 2.5, True):
+        with pytest.raises(ValueError, match="chunk"):
+            jaxsusp.batched(lambda x: x, chunk=chunk)
+    run = jaxsusp.batched(lambda x: x, chunk=2, devices=jax.devices()[:1])
+    with pytest.raises(ValueError, match="leading"):
+        run({"a": jnp.zeros((3, 2)), "b": jnp.zeros((4, 2))})
+    np.testing.assert_array_equal(np.asarray(run(jnp.arange(5.0))), np.arange(5.0))
 
 
 @pytest.mark.parametrize("plain", [False, True])

@@ -7,8 +7,8 @@ over one device per core (``XLA_FLAGS=--xla_force_host_platform_device_count=N``
 starts) uses every core. And a sweep's work per design is memory-bound: ``vmap`` over 16
 designs at a time keeps the solver's arrays in cache, where 256 at once do not. Measured on
 the five-link axle, 41-step sweeps, 2 cores (``benchmarks/``): ``vmap`` on one device about
-2,000 operating points per second at every batch size; split over 2 devices in chunks of 16
-about 5,000.
+2,100 operating points per second for 256 and 1024 designs; split over 2 devices in chunks of
+16, 4,600-4,900.
 
 The solver's linear algebra is safe for this: its LU is one LAPACK call per matrix and its
 solves are plain JAX (:mod:`jaxsusp._linalg`), so no batched custom call splits over the
@@ -39,8 +39,10 @@ def batched(fn: Callable, *, chunk: int = 16, devices: Sequence | None = None) -
         run = jaxsusp.batched(lambda pts: one_sweep(with_points(model, pts)))
         out = run(points)  # points: each hardpoint's array with a leading design axis
     """
-    if chunk < 1:
-        raise ValueError(f"batched: chunk must be a positive number of designs, got {chunk}")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ValueError(
+            f"batched: chunk must be a positive whole number of designs, got {chunk!r}"
+        )
     devs = tuple(jax.devices() if devices is None else devices)
     if not devs:
         raise ValueError("batched: no devices given")
