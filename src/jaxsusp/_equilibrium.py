@@ -530,7 +530,11 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
     eliminated ball joints' entries of ``State.lam`` are left at zero, for
     :func:`complete_multipliers` to fill in later (a sweep does it for all its rows at once,
     after the continuation)."""
-    ref = model.design_poses() if init is None else init.poses
+    # The equilibrium does not depend on the poses the solve starts from (they only
+    # parametrise the increments), so its derivative is taken with them held: exact at a
+    # solution, and a sweep's reverse pass then carries no poses' cotangent from one
+    # operating point back to the one before (gradients equal to 2e-12 relative).
+    ref = model.design_poses() if init is None else jax.lax.stop_gradient(init.poses)
     y0 = _initial_reduced(model, init)
     _, tol_w = _row_weights(model)
     y, fac, newton = _root((model, ref, drivers, loads), y0, factors, fresh, max_steps=max_steps)

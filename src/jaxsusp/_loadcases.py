@@ -282,15 +282,45 @@ def _ramped(d, lo, base, f, ph, fb):
     return d, lo
 
 
+def _no_grad(tree):
+    return jax.tree_util.tree_map(
+        lambda x: jax.lax.stop_gradient(x) if eqx.is_inexact_array(x) else x, tree
+    )
+
+
 def _step_outputs(model, st, factors, ph):
-    """C (from the solver's factors) on step rows (phase 2), zeros on ramp rows."""
+    """C (from the solver's factors) on step rows (phase 2), zeros on ramp rows; not
+    differentiated here (:func:`_with_derivative` gives the sweep's C its derivative)."""
     return jax.lax.cond(
         ph == 2,
-        lambda st, f: compliance_from_factors(model, st, f),
+        lambda st, f: compliance_from_factors(_no_grad(model), _no_grad(st), f),
         lambda st, f: jnp.zeros((18, 18), st.lam.dtype),
         st,
         factors,
     )
+
+
+@eqx.filter_custom_jvp
+def _with_derivative(C, model, states, factors):
+    """`C` of every step row (leading axis; computed inside the continuation, cache-sized
+    batches) with the derivative of :func:`compliance_from_factors` at those rows, taken
+    after the continuation as one batch. Inside the scan it was differentiated one row at
+    a time in the reverse pass: that derivative, a forward-mode derivative of the assembled
+    Jacobian, was about 60 % of a sweep's gradient time and of its compile time (double
+    wishbone, 41 steps)."""
+    del model, states, factors
+    return C
+
+
+@_with_derivative.def_jvp
+def _with_derivative_jvp(primals, tangents):
+    C, model, states, factors = primals
+    t_C, t_model, t_states, _ = tangents
+    rows = lambda m, s: jax.vmap(lambda st, f: compliance_from_factors(m, st, f))(s, factors)  # noqa: E731
+    _, dC = eqx.filter_jvp(rows, (model, states), (t_model, t_states))
+    if t_C is not None:  # (none: `C` is computed from inputs without derivatives)
+        dC = t_C if dC is None else dC + t_C
+    return C, dC
 
 
 def _row_values(model, states, C):
@@ -340,7 +370,7 @@ def _sweep(
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
         have = have | st.converged
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, C)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, st_fac, C)
 
     start = _design_state(model)
     carry = (start, jnp.zeros(2), blank_factors(model), jnp.array(False))
@@ -348,7 +378,8 @@ def _sweep(
     ref_toe = characteristics_toe(
         model, jax.tree_util.tree_map(lambda x: x[0] if eqx.is_array(x) else x, out[0])
     )
-    states, C = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    states, facs, C = jax.tree_util.tree_map(lambda x: x[nr:] if eqx.is_array(x) else x, out)
+    C = _with_derivative(C, model, states, facs)
     states = jax.vmap(lambda st: complete_multipliers(model, st))(states)
     cv = _row_values(model, states, C)
     cv["axle"].update(_ackermann(model, cv, ref_toe))
@@ -401,7 +432,7 @@ def _sweep_cases(
         C = _step_outputs(model, st, st_fac, ph)
         new, fac = _keep_converged((st, st_fac), (prev, fac), st)
         have = have | st.converged
-        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, C)
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, st_fac, C)
 
     _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0, jnp.array(False)), xs)
     out = jax.tree_util.tree_map(
@@ -409,7 +440,8 @@ def _sweep_cases(
     )
     design_rows = jax.tree_util.tree_map(lambda x: x[:, 0] if eqx.is_array(x) else x, out[0])
     ref_toe = jax.vmap(lambda st: characteristics_toe(model, st))(design_rows)
-    states, C = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    states, facs, C = jax.tree_util.tree_map(lambda x: x[:, nr:] if eqx.is_array(x) else x, out)
+    C = jax.vmap(lambda c, st, f: _with_derivative(c, model, st, f))(C, states, facs)
     states = jax.vmap(jax.vmap(lambda st: complete_multipliers(model, st)))(states)
     cv = jax.vmap(lambda st, c: _row_values(model, st, c))(states, C)
     cv["axle"].update(jax.vmap(lambda c, t: _ackermann(model, c, t))(cv, ref_toe))
