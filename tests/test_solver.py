@@ -7,6 +7,9 @@
   by forward mode over every unknown; and the LU is not used. (The axle's gradients are
   checked against central differences in ``test_optimize.py`` and the notebooks.)
 - Solves take chord steps, and reach the same solution.
+- The dense solve of larger systems (``_linalg.solve``: LAPACK's LU mapped per matrix,
+  substitution in plain JAX) equals numpy's, its first and second derivatives equal those
+  of ``jnp.linalg.solve``, and a batch of them runs split over two CPU devices.
 """
 
 import jax
@@ -25,6 +28,7 @@ from jaxsusp._linalg import (
     lu_solve_transposed,
     plain_jax,
     small_solve,
+    solve,
 )
 from jaxsusp._rotation import left_jacobian_inverse
 from jaxsusp._solver import (
@@ -66,6 +70,40 @@ def test_batched_refuses_a_bad_chunk_or_batch():
     with pytest.raises(ValueError, match="leading"):
         run({"a": jnp.zeros((3, 2)), "b": jnp.zeros((4, 2))})
     np.testing.assert_array_equal(np.asarray(run(jnp.arange(5.0))), np.arange(5.0))
+
+
+def test_dense_solve_values_derivatives_and_devices():
+    rng = np.random.default_rng(8)
+    n = 14
+    A = jnp.asarray(rng.normal(size=(n, n)) + 3 * np.eye(n))
+    B = jnp.asarray(rng.normal(size=(n, 3)))
+    dA = jnp.asarray(rng.normal(size=(n, n)))
+    np.testing.assert_allclose(
+        np.asarray(solve(A, B)), np.linalg.solve(A, B), rtol=1e-11, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        np.asarray(solve(A, B[:, 0])), np.linalg.solve(A, B[:, 0]), rtol=1e-11, atol=1e-12
+    )
+
+    def f(solver):  # a scalar of the solution along A + t dA, B + t B
+        return lambda t: jnp.sum(jnp.sin(solver(A + t * dA, B + t * B)))
+
+    for order in (jax.grad, lambda g: jax.grad(jax.grad(g))):
+        got, want = order(f(solve))(0.1), order(f(jnp.linalg.solve))(0.1)
+        np.testing.assert_allclose(float(got), float(want), rtol=1e-9)
+    gA = jax.grad(lambda a: jnp.sum(solve(a, B) ** 2))(A)
+    wA = jax.grad(lambda a: jnp.sum(jnp.linalg.solve(a, B) ** 2))(A)
+    np.testing.assert_allclose(np.asarray(gA), np.asarray(wA), rtol=1e-9, atol=1e-12)
+    # A batch split over two CPU devices (the batched LAPACK solve this replaces could hang
+    # there): equal to numpy's, and no batched triangular solve is traced (jnp.linalg.solve
+    # has eight).
+    As = jnp.asarray(rng.normal(size=(8, n, n)) + 3 * np.eye(n))
+    Bs = jnp.asarray(rng.normal(size=(8, n, 2)))
+    assert "triangular_solve" not in str(jax.make_jaxpr(jax.vmap(solve))(As, Bs))
+    split = jaxsusp.batched(lambda ab: solve(*ab), chunk=2, devices=jax.devices()[:2])
+    np.testing.assert_allclose(
+        np.asarray(split((As, Bs))), np.linalg.solve(As, Bs), rtol=1e-11, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("plain", [False, True])

@@ -9,8 +9,8 @@ per matrix in a loop, and its solves (:func:`factor_solve`) are forward and back
 in plain JAX (``lax.fori_loop``): the solver's sweeps can be sharded over several CPU devices,
 one per core. Inside :func:`plain_jax` the factorisation too is Gaussian elimination with
 partial pivoting written in JAX (no custom call at all, and the same arithmetic whatever the
-device count), as are the larger systems of :func:`solve`; outside it those are
-``jnp.linalg.solve``. Only tracing is affected.
+device count), as are the larger systems of :func:`solve`; outside it those use the same
+mapped LU and substitution as the solver. Only tracing is affected.
 """
 
 from __future__ import annotations
@@ -121,21 +121,25 @@ def small_solve(A, b):
 
 
 def solve(A, b):
-    """``A x = b`` (`b`: (n,) or (n, m)). Systems of up to 8 unknowns (e.g. the compliance
-    matrix's 3 x 3 driver block) are always solved in plain JAX (:func:`small_solve`): no
-    LAPACK call that a batch would split over the thread pool (see :func:`factor`)."""
+    """``A x = b`` (`b`: (n,) or (n, m)), differentiable in ``A`` and ``b``. Systems of up
+    to 8 unknowns (e.g. the compliance matrix's 3 x 3 driver block) are solved by
+    :func:`small_solve`; larger ones from :func:`factor`'s LU (LAPACK, one matrix at a time
+    under ``vmap``) by :func:`factor_solve`'s substitution, with the derivative of the solve
+    (``jax.lax.custom_linear_solve``, as ``jnp.linalg.solve`` does it) from the same
+    factors. So no batched LAPACK call splits over the thread pool (module doc), and a
+    batch of these solves can be split over several CPU devices. Inside :func:`plain_jax`:
+    elimination in plain JAX, differentiated through."""
     if A.shape[-1] <= 8:
         return small_solve(A, b)
     if _PLAIN[0]:
         return lu_solve(*lu_factor(A), b)
-    return jnp.linalg.solve(A, b)
-
-
-def newton_solve(J, f):
-    """The Newton step ``J^-1 f`` (LU with partial pivoting either way)."""
-    if _PLAIN[0]:
-        return lu_solve(*lu_factor(J), f)
-    return jax.scipy.linalg.lu_solve(jax.scipy.linalg.lu_factor(J), f)
+    factors = factor(A)
+    return jax.lax.custom_linear_solve(
+        lambda x: A @ x,
+        b,
+        solve=lambda _, x: factor_solve(factors, x),
+        transpose_solve=lambda _, x: factor_solve(factors, x, transpose=True),
+    )
 
 
 @jax.custom_batching.custom_vmap
