@@ -11,9 +11,10 @@ number of CPU devices is fixed when JAX starts its backend; the children run one
 with the persistent compilation cache off (``JAXSUSP_NO_CACHE=1``), so every compile is cold.
 A child times the first call (trace + compile + one batch) apart, then ``--batches`` more calls
 on fresh Sobol' samples, and reports the median samples/s, the fraction of samples whose sweeps
-converged at every step, and which linear solves it traced (LAPACK on one CPU device, plain JAX
-on several: see ``jaxsusp._linalg``). A second one-device run with plain-JAX solves (skip it
-with ``--no-plain-reference``) separates the effect of the devices from that of the solves.
+converged at every step, and which linear solves it traced (LAPACK's LU, one call per matrix,
+on any number of devices: see ``jaxsusp._linalg``). A second one-device run with the
+factorisation in plain JAX (``Evaluator(..., plain=True)``; skip it with
+``--no-plain-reference``) compares the two modes.
 
 The parent prints a table with the speed-ups over one device, measured in the same run, and
 writes every figure and the machine to JSON (``--json``). On a CPU the "devices" are slices of
@@ -118,9 +119,7 @@ def child(a) -> int:
         )
         return 2
     devices = available[:n]
-    ev = Evaluator(problem, a.per_device, devices)
-    if a.child_plain:
-        _force_plain(ev, problem)
+    ev = Evaluator(problem, a.per_device, devices, plain=a.child_plain)
     size = ev.size
     z = unit_samples("sobol", problem.n, size * (a.batches + 1), a.seed)
 
@@ -193,29 +192,6 @@ def _machine_busy_s():
         return None
     user, nice, system, _idle, _iowait, irq, softirq, steal = f
     return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
-
-
-def _force_plain(ev, problem):
-    """Trace `ev`'s batch with plain-JAX solves, as a multi-device CPU Evaluator does (the
-    Evaluator keeps LAPACK on one device); the same mesh and ``shard_map`` otherwise."""
-    import jax
-    from jax.sharding import PartitionSpec
-
-    from jaxsusp._doe import _sample
-
-    def local(z, params):
-        return jax.vmap(lambda zi: _sample(problem, False, True, zi, params))(z)
-
-    ev._fn = jax.jit(
-        jax.shard_map(
-            local,
-            mesh=ev.mesh,
-            in_specs=(PartitionSpec("samples"), PartitionSpec()),
-            out_specs=PartitionSpec("samples"),
-            check_vma=False,
-        )
-    )
-    ev.plain = True
 
 
 # --------------------------------------------------------------------------- parent
@@ -448,8 +424,8 @@ def table(results) -> str:
     lines += [
         "(batch: samples per call = per-device x devices (weak scaling); 1st call: trace +",
         " compile + one batch; compile: 1st call minus the median batch; samples/s: median over",
-        " the timed batches; vs 1 dev: over 1 device with LAPACK solves, the Evaluator's choice",
-        " there; vs plain: over 1 device with plain-JAX solves, as several CPU devices use;",
+        " the timed batches; vs 1 dev: over 1 device with LAPACK's LU, as every device count",
+        " uses; vs plain: over 1 device with the LU in plain JAX (Evaluator(plain=True));",
         " cores / others: CPU seconds per second of this run / of every other process on the",
         " machine, over the timed batches)",
     ]

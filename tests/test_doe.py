@@ -108,7 +108,7 @@ def setup(config):
 
 @pytest.fixture(scope="module")
 def one_device(setup):
-    """The same problem on one CPU device (LAPACK solves), ten samples per batch."""
+    """The same problem on one CPU device, ten samples per batch."""
     _, _, problem, _ = setup
     return _doe.Evaluator(problem, 10, jax.devices()[:1])
 
@@ -162,17 +162,18 @@ def test_samplers_are_seeded_prefixes_and_stratified():
 
 
 def test_sharded_batch_equals_unsharded(setup, batch, one_device):
-    """4 devices (shard_map, padded batch) against one device without a mesh, the same
-    plain-JAX solves: equal to rounding; against the 1-device LAPACK path: to 1e-9."""
+    """4 devices (shard_map, padded batch) against one device (the same LAPACK LU, batches
+    of ten): equal to rounding; against one device without a mesh and with the
+    factorisation in plain JAX: to 1e-9."""
     _, design, problem, ev = setup
     z, out = batch
-    assert ev.size == 8 and ev.plain and len(ev.devices) == 4
-    ref = _doe.unsharded(problem, z, plain=True)
+    assert ev.size == 8 and not ev.plain and len(ev.devices) == 4
     rows = _doe.rows(problem, design, np.arange(10), out)
-    _rows_equal(rows, _doe.rows(problem, design, np.arange(10), ref), rtol=1e-11)
     one = one_device
-    assert not one.plain
-    _rows_equal(rows, _doe.rows(problem, design, np.arange(10), one(z)), 1e-9, residuals=False)
+    assert not one.plain and len(one.devices) == 1
+    _rows_equal(rows, _doe.rows(problem, design, np.arange(10), one(z)), rtol=1e-11)
+    ref = _doe.unsharded(problem, z, plain=True)
+    _rows_equal(rows, _doe.rows(problem, design, np.arange(10), ref), 1e-9, residuals=False)
 
 
 def test_failed_samples_are_reported_and_the_rest_kept(setup, batch):

@@ -172,10 +172,15 @@ class Evaluator:
 
     A batch holds ``per_device * len(devices)`` samples; a shorter one is padded with copies of
     its first sample, and the padding is dropped. One compilation per (problem, devices,
-    batch size, curves) in a process.
+    batch size, curves, plain) in a process. The solves are LAPACK's LU (one call per matrix)
+    with plain-JAX substitution on any number of devices (:mod:`jaxsusp._linalg`); `plain`
+    traces the factorisation as plain JAX too (slower; the two agree to rounding, about
+    1e-12 relative in the values).
     """
 
-    def __init__(self, problem, per_device: int = 8, devices=None, curves: bool = False):
+    def __init__(
+        self, problem, per_device: int = 8, devices=None, curves: bool = False, plain=False
+    ):
         from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
         self.problem = problem
@@ -186,11 +191,7 @@ class Evaluator:
         self.mesh = Mesh(np.array(self.devices), ("samples",))
         self.sharding = NamedSharding(self.mesh, PartitionSpec("samples"))
         self.replicated = NamedSharding(self.mesh, PartitionSpec())
-        # With several CPU devices in this process the solves are plain JAX (jaxsusp._linalg:
-        # LAPACK's batched LU can hang there); one CPU device keeps LAPACK, which is faster.
-        # The two agree to rounding (about 1e-12 relative in the values).
-        local = [d for d in self.devices if d.process_index == jax.process_index()]
-        self.plain = all(d.platform == "cpu" for d in local) and len(local) > 1
+        self.plain = bool(plain)
         plain = self.plain
         key = (problem.key, self.devices, self.size, self.curves, self.plain)
         if key not in _COMPILED:
@@ -230,11 +231,10 @@ class Evaluator:
         return jax.tree_util.tree_map(lambda a: a[:n], out)
 
 
-def unsharded(problem, z, curves: bool = False, plain: bool | None = None) -> dict:
+def unsharded(problem, z, curves: bool = False, plain: bool = False) -> dict:
     """The same outputs from plain ``jax.jit(jax.vmap(...))`` on the default device: no mesh,
-    no ``shard_map``; LAPACK solves unless `plain` (as a multi-device CPU Evaluator has)."""
-    if plain is None:
-        plain = False
+    no ``shard_map``; LAPACK's LU unless `plain` (as :class:`Evaluator`)."""
+    plain = bool(plain)
     key = (problem.key, "unsharded", curves, plain)
     if key not in _COMPILED:
         _COMPILED[key] = jax.jit(
