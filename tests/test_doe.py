@@ -108,9 +108,12 @@ def setup(config):
 
 @pytest.fixture(scope="module")
 def one_device(setup):
-    """The same problem on one CPU device, ten samples per batch."""
+    """The same problem on one CPU device, ten samples per batch asked for: three chunks of
+    four (``lax.map`` over ``vmap``), twelve per batch."""
     _, _, problem, _ = setup
-    return _doe.Evaluator(problem, 10, jax.devices()[:1])
+    ev = _doe.Evaluator(problem, 10, jax.devices()[:1], chunk=4)
+    assert (ev.chunk, ev.per_device, ev.size) == (4, 12, 12)
+    return ev
 
 
 @pytest.fixture(scope="module")
@@ -162,8 +165,8 @@ def test_samplers_are_seeded_prefixes_and_stratified():
 
 
 def test_sharded_batch_equals_unsharded(setup, batch, one_device):
-    """4 devices (shard_map, padded batch) against one device (the same LAPACK LU, batches
-    of ten): equal to rounding; against one device without a mesh and with the
+    """4 devices (shard_map, padded batch) against one device (the same LAPACK LU, a padded
+    batch in chunks of four): equal to rounding; against one device without a mesh and with the
     factorisation in plain JAX: to 1e-9."""
     _, design, problem, ev = setup
     z, out = batch

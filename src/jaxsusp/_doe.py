@@ -171,33 +171,48 @@ class Evaluator:
     """``problem`` evaluated on batches of ``z``, sharded over `devices` (default: all).
 
     A batch holds ``per_device * len(devices)`` samples; a shorter one is padded with copies of
-    its first sample, and the padding is dropped. One compilation per (problem, devices,
-    batch size, curves, plain) in a process. The solves are LAPACK's LU (one call per matrix)
-    with plain-JAX substitution on any number of devices (:mod:`jaxsusp._linalg`); `plain`
-    traces the factorisation as plain JAX too (slower; the two agree to rounding, about
-    1e-12 relative in the values).
+    its first sample, and the padding is dropped. Each device evaluates its share `chunk`
+    samples at a time (``lax.map`` over ``vmap``, so that a chunk's arrays stay in cache, as
+    :func:`jaxsusp.batched` does); `per_device` is rounded up to a multiple of `chunk`. One
+    compilation per (problem, devices, batch size, chunk, curves, plain) in a process. The
+    solves are LAPACK's LU (one call per matrix) with plain-JAX substitution on any number of
+    devices (:mod:`jaxsusp._linalg`); `plain` traces the factorisation as plain JAX too
+    (slower; the two agree to rounding, about 1e-12 relative in the values).
     """
 
     def __init__(
-        self, problem, per_device: int = 8, devices=None, curves: bool = False, plain=False
+        self,
+        problem,
+        per_device: int = 8,
+        devices=None,
+        curves: bool = False,
+        plain: bool = False,
+        chunk: int = 16,
     ):
         from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+        if int(per_device) < 1 or int(chunk) < 1:
+            raise ValueError(f"per_device and chunk must be >= 1, got {per_device}, {chunk}")
         self.problem = problem
         self.devices = tuple(jax.devices() if devices is None else devices)
-        self.per_device = int(per_device)
+        self.chunk = min(int(chunk), int(per_device))
+        self.per_device = -(-int(per_device) // self.chunk) * self.chunk
         self.size = self.per_device * len(self.devices)
         self.curves = bool(curves)
         self.mesh = Mesh(np.array(self.devices), ("samples",))
         self.sharding = NamedSharding(self.mesh, PartitionSpec("samples"))
         self.replicated = NamedSharding(self.mesh, PartitionSpec())
         self.plain = bool(plain)
-        plain = self.plain
-        key = (problem.key, self.devices, self.size, self.curves, self.plain)
+        plain, chunk = self.plain, self.chunk
+        key = (problem.key, self.devices, self.size, chunk, self.curves, self.plain)
         if key not in _COMPILED:
 
             def local(z, params):
-                return jax.vmap(lambda zi: _sample(problem, curves, plain, zi, params))(z)
+                one = jax.vmap(lambda zi: _sample(problem, curves, plain, zi, params))
+                if z.shape[0] == chunk:
+                    return one(z)
+                out = jax.lax.map(one, z.reshape((-1, chunk) + z.shape[1:]))
+                return jax.tree_util.tree_map(lambda a: a.reshape((-1,) + a.shape[2:]), out)
 
             fn = jax.shard_map(
                 local,
