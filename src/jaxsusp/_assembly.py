@@ -41,8 +41,10 @@ from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
     CHASSIS,
+    ROW_JOINTS,
     Bushing,
     Distance,
+    Orientation,
     Poses,
     Spherical,
     TorsionBar,
@@ -52,9 +54,11 @@ from ._model import (
     batch_force,
     batch_residual,
     bushing_frame,
+    equation_rows,
     grouped,
     line_forces,
     split_lines,
+    torsion_arms,
 )
 from ._rotation import (
     exp_so3,
@@ -287,7 +291,7 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
     for kind, es in egroups:
         k = len(es)
         pair = (np.arange(k), k + np.arange(k))
-        ends = [(e.i, e.j) for e in es]
+        ends = [_bodies(e, nb) for e in es]
 
         def fn(Y, kind=kind, es=es, pair=pair, ends=ends):
             def defl(Y):
@@ -302,7 +306,10 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         if kind is Bushing:
             geo = levers(ends, *[[e.key for e in es]] * 2)
             block = functools.partial(_bushing_block, model, es, geo)
-        cols = pair_cols(es)
+        elif kind is TorsionBar:
+            I, J = (np.asarray(b) for b in zip(*ends))
+            block = functools.partial(_torsion_block, model, es, R_ext[I], R_ext[J])
+        cols = [q_index(i) + q_index(j) for i, j in ends]
         add(cols, cols, fn, block)
 
     # Ball joints and distance links: reactions on their bodies, and their equations.
@@ -333,6 +340,40 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         eq = [list(range(first[id(j)], first[id(j)] + s)) for j in js]
         cols = [a + b for a, b in zip(q, eq)]
         add(cols, cols, fn, block)
+
+    # Inline and orientation joints: one item per equation, evaluated together per kind.
+    rest = []
+    for kind in ROW_JOINTS:
+        js = [j for j in jrest if type(j) is kind]
+        if not js:
+            continue
+        rows_k = equation_rows(kind, model, js)
+        m_k = len(rows_k.i)
+        pair = (np.arange(m_k), m_k + np.arange(m_k))
+        ends = list(zip(rows_k.i, rows_k.j))
+
+        def fn(Y, kind=kind, js=js, pair=pair, ends=ends):
+            def gap(Yq):
+                ext = poses_of(ends, Yq.reshape(-1, 2, 6))
+                return batch_residual(kind, model, ext, js, bodies=pair)
+
+            g, vjp = jax.vjp(gap, Y[:, :12])
+            (Q,) = vjp(-Y[:, 12] * K0)
+            return jnp.concatenate([Q / F0, g[:, None]], axis=1)
+
+        I = np.asarray(rows_k.i)
+        J = np.asarray(rows_k.j)
+        b_w = jnp.einsum("kab,kb->ka", R_ext[J], rows_k.b)
+        if kind is Orientation:
+            a_w = jnp.einsum("kab,kb->ka", R_ext[I], rows_k.a)
+            block = functools.partial(_orientation_block, a_w, b_w)
+        else:
+            geo = levers(ends, list(rows_k.keys), list(rows_k.keys))
+            block = functools.partial(_inline_block, geo, b_w)
+        q = [q_index(i) + q_index(j) for i, j in ends]
+        eq = [first[id(j)] + k for j in js for k in range(j.size())]
+        add([c + [e] for c, e in zip(q, eq)], [c + [e] for c, e in zip(q, eq)], fn, block)
+    rest = [j for j in jrest if type(j) not in ROW_JOINTS]
 
     # Springs and stops: forces along the line between two points.
     lines, erest = split_lines(erest)
@@ -388,7 +429,7 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
 
     for e in erest:
         single(e, False)
-    for j in jrest:
+    for j in rest:
         single(j, True)
 
     # The rack: column stiffness and assist, the applied rack force, the steering driver.
@@ -462,6 +503,102 @@ def _distance_block(geo, L0, Y):
     H = jnp.einsum("kcq,kcr->kqr", D, D) / L0[:, None, None]
     H = H + _rotation_hessians(n, r_i, n, r_j, 12)
     B = jnp.zeros(Y.shape[:1] + (13, 13))
+    B = B.at[:, :12, :12].set(-lam[:, None, None] * H / F0)
+    B = B.at[:, :12, 12].set(-G * (K0 / F0))
+    B = B.at[:, 12, :12].set(G)
+    Q = -G * lam[:, None]
+    return jnp.concatenate([Q / F0, g[:, None]], axis=1), B
+
+
+def _torsion_block(model, bars, R_l, R_r, Y):
+    """Anti-roll bars: ``d = theta_l - theta_r``, each half's angle
+    ``theta = atan2(s, c)`` about the bar's axis ``a`` (:func:`~jaxsusp._model.torsion_angle`)
+    with ``s = (a x u0) . u``, ``c = u0 . u``, linear in the arm ``u = exp(delta) R u0``:
+    their gradients and Hessians in the body's turn ``delta`` are those of a point on it
+    (``_hess``), composed with atan2's."""
+    from ._equilibrium import F0
+
+    a, u0 = torsion_arms(model, bars)
+    k = Y.shape[0]
+
+    def half(u0, R):
+        w = jnp.einsum("kij,kj->ki", R, u0)  # the arm now
+        p = jnp.cross(a, u0)
+        s, c = jnp.sum(p * w, axis=-1), jnp.sum(u0 * w, axis=-1)
+        gs, gc = jnp.cross(w, p), jnp.cross(w, u0)
+        r2 = s * s + c * c
+        ts, tc = c / r2, -s / r2
+        tss, tsc = -2.0 * s * c / r2**2, (s * s - c * c) / r2**2
+        g = ts[:, None] * gs + tc[:, None] * gc
+
+        def outer(u, v):
+            return u[:, :, None] * v[:, None, :]
+
+        H = ts[:, None, None] * _hess(p, w) + tc[:, None, None] * _hess(u0, w)
+        H = H + tss[:, None, None] * (outer(gs, gs) - outer(gc, gc))
+        H = H + tsc[:, None, None] * (outer(gs, gc) + outer(gc, gs))
+        return jnp.arctan2(s, c), g, H
+
+    t_l, g_l, H_l = half(u0[:, 0], R_l)
+    t_r, g_r, H_r = half(u0[:, 1], R_r)
+    f, df = jax.jvp(lambda d: batch_force(TorsionBar, bars, d), (t_l - t_r,), (jnp.ones(k),))
+    o = jnp.zeros((k, 3))
+    D = jnp.concatenate([o, g_l, o, -g_r], axis=1)  # (k, 12)
+    H = jnp.zeros((k, 12, 12)).at[:, 3:6, 3:6].set(H_l).at[:, 9:12, 9:12].set(-H_r)
+    Q = -D * f[:, None]
+    K = -df[:, None, None] * D[:, :, None] * D[:, None, :] - f[:, None, None] * H
+    return Q / F0, K / F0
+
+
+def _orientation_block(a, b, Y):
+    """Orientation joints, one item per equation: ``g = (R_i a) . (R_j b)`` with the turns
+    ``exp(delta)`` of both bodies (``a``, ``b``: world, at the poses). First order
+    ``delta_i . (a x b) - delta_j . (a x b)``; second order ``_hess`` on each body's own turn
+    and ``(delta_i x a) . (delta_j x b)`` between them."""
+    from ._equilibrium import K0
+
+    lam = Y[:, 12] * K0
+    k = Y.shape[0]
+    c = jnp.cross(a, b)
+    o = jnp.zeros((k, 3))
+    G = jnp.concatenate([o, c, o, -c], axis=1)  # (k, 12)
+    ab = -skew(a) @ skew(b)  # d2 g / d delta_i d delta_j
+    H = jnp.zeros((k, 12, 12))
+    H = H.at[:, 3:6, 3:6].set(_hess(b, a)).at[:, 9:12, 9:12].set(_hess(a, b))
+    H = H.at[:, 3:6, 9:12].set(ab).at[:, 9:12, 3:6].set(jnp.swapaxes(ab, 1, 2))
+    return _joint_row_block(G, H, lam, jnp.sum(a * b, axis=-1))
+
+
+def _inline_block(geo, b, Y):
+    """Inline joints, one item per equation: ``g = (x_i - x_j) . (R_j b)``, which is
+    ``(x_i - p_j) . (R_j b) - r_j . b`` (a turn of body j keeps ``r_j . b``): first order
+    ``b . D`` but on ``delta_j``, ``b x (x_i - p_j)``; second order ``_hess`` of ``b`` with
+    ``r_i`` and of ``x_i - p_j`` with ``b``, and the turn of ``b`` against the moves of
+    ``x_i - p_j``."""
+    from ._equilibrium import K0
+
+    x_i, r_i, x_j, r_j, p_j = geo[:5]
+    lam = Y[:, 12] * K0
+    e = x_i - p_j
+    D = _point_jacobian(r_i, r_j)
+    G = jnp.einsum("kc,kcq->kq", b, D).at[:, 9:12].set(jnp.cross(b, e))
+    bx = skew(b)
+    H = jnp.zeros(Y.shape[:1] + (12, 12))
+    H = H.at[:, 3:6, 3:6].set(_hess(b, r_i)).at[:, 9:12, 9:12].set(_hess(e, b))
+    H = H.at[:, 0:3, 9:12].set(-bx).at[:, 9:12, 0:3].set(bx)
+    H = H.at[:, 6:9, 9:12].set(bx).at[:, 9:12, 6:9].set(-bx)
+    rb = -skew(r_i) @ bx
+    H = H.at[:, 3:6, 9:12].set(rb).at[:, 9:12, 3:6].set(jnp.swapaxes(rb, 1, 2))
+    return _joint_row_block(G, H, lam, jnp.sum((x_i - x_j) * b, axis=-1))
+
+
+def _joint_row_block(G, H, lam, g):
+    """Rows ``Q_i, Q_j, g`` and their 13 x 13 block over ``q_i, q_j, lam`` of joint
+    equations of one row each, from the equations' gradients ``G`` (k, 12) and Hessians
+    ``H`` (k, 12, 12) and the multipliers ``lam`` (N)."""
+    from ._equilibrium import F0, K0
+
+    B = jnp.zeros(G.shape[:1] + (13, 13))
     B = B.at[:, :12, :12].set(-lam[:, None, None] * H / F0)
     B = B.at[:, :12, 12].set(-G * (K0 / F0))
     B = B.at[:, 12, :12].set(G)

@@ -28,13 +28,16 @@ class Curve(eqx.Module):
     x: Float[Array, " n"]
     y: Float[Array, " n"]
     M: Float[Array, " n"]
+    C: Float[Array, "n+1 4"]
 
     def __init__(self, x, y, M=None):
         self.x = jnp.asarray(x)
         self.y = jnp.asarray(y)
-        # The knot curvatures are computed once, when the curve is made: they are data of
-        # the model (differentiable leaves, like x and y), not work of every evaluation.
+        # The knot curvatures and the pieces' polynomial coefficients are computed once, when
+        # the curve is made: they are data of the model (differentiable leaves, like x and
+        # y), not work of every evaluation.
         self.M = natural_spline_curvatures(self.x, self.y) if M is None else jnp.asarray(M)
+        self.C = spline_coefficients(self.x, self.y, self.M)
 
     def scaled(self, s):
         """The curve with its values times ``s`` (curvatures recomputed from them, so the
@@ -46,31 +49,33 @@ class Curve(eqx.Module):
         return self.M
 
     def __call__(self, q):
-        return _spline(self.x, self.y, self.M, q)
+        return _spline(self.x, self.C, q)
 
 
-def _spline(x, y, M, q):
-    """The natural cubic spline with knots ``x``, values ``y`` and curvatures ``M`` at
-    ``q``, linear beyond the ends (:class:`Curve`)."""
-    n = x.shape[0]
-    # The interval: the number of inner knots at or below q (a comparison per knot,
-    # which vectorises; a binary search is a loop per evaluation).
-    i = jnp.sum(q >= x[1:-1], dtype=int) if n > 2 else jnp.zeros((), int)
-    x0, x1 = x[i], x[i + 1]
-    h = x1 - x0
-    a, b = x1 - q, q - x0
-    inside = (
-        M[i] * a**3 / (6 * h)
-        + M[i + 1] * b**3 / (6 * h)
-        + (y[i] / h - M[i] * h / 6) * a
-        + (y[i + 1] / h - M[i + 1] * h / 6) * b
-    )
-    h0, h1 = x[1] - x[0], x[-1] - x[-2]
-    s0 = (y[1] - y[0]) / h0 - h0 * M[1] / 6
-    s1 = (y[-1] - y[-2]) / h1 + h1 * M[-2] / 6
-    below = y[0] + s0 * (q - x[0])
-    above = y[-1] + s1 * (q - x[-1])
-    return jnp.where(q < x[0], below, jnp.where(q > x[-1], above, inside))
+def spline_coefficients(x, y, M):
+    """``(n + 1, 4)`` coefficients ``c`` of the spline's pieces in powers of ``q - x_left``:
+    the line below the first knot (left end ``x[0]``), the ``n - 1`` cubics between the
+    knots, the line beyond the last (left end ``x[-1]``), with end slopes that match the
+    cubics' (natural ends: zero curvature there)."""
+    h = x[1:] - x[:-1]
+    slope = (y[1:] - y[:-1]) / h
+    c1 = slope - h * (2.0 * M[:-1] + M[1:]) / 6.0
+    inner = jnp.stack([y[:-1], c1, 0.5 * M[:-1], (M[1:] - M[:-1]) / (6.0 * h)], axis=1)
+    z = jnp.zeros((), y.dtype)
+    s1 = slope[-1] + h[-1] * (M[-2] + 2.0 * M[-1]) / 6.0
+    below = jnp.stack([y[0], c1[0], z, z])[None]
+    above = jnp.stack([y[-1], s1, z, z])[None]
+    return jnp.concatenate([below, inner, above])
+
+
+def _spline(x, C, q):
+    """The spline with knots ``x`` and piece coefficients ``C`` (:func:`spline_coefficients`)
+    at ``q``: the piece from a comparison per knot (which vectorises; a binary search is a
+    loop per evaluation), then Horner's rule."""
+    j = jnp.sum(q >= x, dtype=int)  # 0 below the table, n beyond it
+    t = q - x[jnp.maximum(j - 1, 0)]
+    c = C[j]
+    return c[0] + t * (c[1] + t * (c[2] + t * c[3]))
 
 
 def evaluate(curves, q):
@@ -81,9 +86,9 @@ def evaluate(curves, q):
     sizes = sorted({c.x.shape[0] for c in curves})
     for n in sizes:
         idx = [k for k, c in enumerate(curves) if c.x.shape[0] == n]
-        x, y, M = (jnp.stack([getattr(curves[k], a) for k in idx]) for a in ("x", "y", "M"))
+        x, C = (jnp.stack([getattr(curves[k], a) for k in idx]) for a in ("x", "C"))
         sel = np.asarray(idx)
-        out = out.at[sel].set(jax.vmap(_spline)(x, y, M, q[sel]))
+        out = out.at[sel].set(jax.vmap(_spline)(x, C, q[sel]))
     return out
 
 

@@ -73,6 +73,7 @@ from ._model import (
     grouped,
     line_forces,
     line_lengths,
+    rest_residuals,
     split_lines,
 )
 from ._rotation import exp_so3, left_jacobian
@@ -226,7 +227,7 @@ def geometry(model: Model, ref: Poses, dq):
     d += (line_lengths(model, ext, lines),) if lines else ()
     d += tuple(e.deflection(model, poses) for e in others)
     g = tuple(batch_residual(k, model, ext, js) for k, js in jgroups)
-    g += tuple(j.residual(model, poses) for j in jrest)
+    g += (rest_residuals(model, ext, poses, jrest),) if jrest else ()
     u = poses.p[rack, 1] - rack_y0
     zc = jnp.stack([poses.p[w.carrier, 2] for w in model.wheels])
     return (d, g, u, zc), poses

@@ -39,14 +39,6 @@ def _unit(v):
     return v / jnp.sqrt(jnp.dot(v, v))
 
 
-def perpendicular_pair(a, hint: int):
-    """Two unit vectors perpendicular to ``a`` and to each other (``hint``: static axis)."""
-    e = jnp.eye(3)[hint]
-    b1 = _unit(jnp.cross(a, e))
-    b2 = jnp.cross(a, b1)
-    return b1, b2
-
-
 def least_aligned_axis(a) -> int:
     """Index of the global axis least aligned with ``a`` (evaluated at build time)."""
     import numpy as np
@@ -64,12 +56,6 @@ def world_point(model: Model, poses: Poses, body: int, key: str):
         return X
     X_ref = model.points[model.body_ref[body]]
     return poses.p[body] + poses.R[body] @ (X - X_ref)
-
-
-def world_rotation(poses: Poses, body: int):
-    if body == CHASSIS:
-        return jnp.eye(3)
-    return poses.R[body]
 
 
 def axis_of(model: Model, axis) -> Float[Array, "3"]:
@@ -123,13 +109,7 @@ class Inline(AbstractJoint):
         return 2
 
     def residual(self, model, poses):
-        a = axis_of(model, self.axis)
-        b1, b2 = perpendicular_pair(a, self.hint)
-        Rj = world_rotation(poses, self.j)
-        d = world_point(model, poses, self.i, self.key) - world_point(
-            model, poses, self.j, self.key
-        )
-        return jnp.stack([jnp.dot(d, Rj @ b1), jnp.dot(d, Rj @ b2)])
+        return batch_residual(Inline, model, extended(model, poses), [self])
 
 
 class Orientation(AbstractJoint):
@@ -151,23 +131,7 @@ class Orientation(AbstractJoint):
         return {"fixed": 3, "revolute": 2, "universal": 1}[self.kind]
 
     def residual(self, model, poses):
-        Ri = world_rotation(poses, self.i)
-        Rj = world_rotation(poses, self.j)
-        if self.kind == "fixed":
-            e = jnp.eye(3)
-            return jnp.stack(
-                [
-                    jnp.dot(Ri @ e[0], Rj @ e[1]),
-                    jnp.dot(Ri @ e[1], Rj @ e[2]),
-                    jnp.dot(Ri @ e[2], Rj @ e[0]),
-                ]
-            )
-        a = axis_of(model, self.axis)
-        b1, b2 = perpendicular_pair(a, self.hint)
-        if self.kind == "revolute":
-            return jnp.stack([jnp.dot(Ri @ a, Rj @ b1), jnp.dot(Ri @ a, Rj @ b2)])
-        # universal: cross axes b1 (on j) and b2 (on i) stay perpendicular.
-        return jnp.stack([jnp.dot(Ri @ b2, Rj @ b1)])
+        return batch_residual(Orientation, model, extended(model, poses), [self])
 
 
 class Distance(AbstractJoint):
@@ -334,17 +298,8 @@ class TorsionBar(AbstractElement):
     axis: Float[Array, "3"]
     rate: Float[Array, ""]  # N*m/rad
 
-    def _angle(self, model, poses, body, keys):
-        a = _unit(self.axis)
-        u0 = model.points[keys[1]] - model.points[keys[0]]
-        u0 = u0 - jnp.dot(u0, a) * a
-        u = poses.R[body] @ u0
-        return jnp.arctan2(jnp.dot(a, jnp.cross(u0, u)), jnp.dot(u0, u))
-
     def deflection(self, model, poses):
-        tl = self._angle(model, poses, self.left, self.arm_keys[0])
-        tr = self._angle(model, poses, self.right, self.arm_keys[1])
-        return jnp.stack([tl - tr])
+        return batch_deflection(TorsionBar, model, extended(model, poses), [self])
 
     def force(self, d):
         return self.rate * d
@@ -494,8 +449,72 @@ def _pair(items, bodies):
     return bodies
 
 
+class EquationRows(eqx.Module):
+    """The equations of Inline or Orientation joints (one kind), one row per equation, in the
+    joints' order: ``g = (R_i a) . (R_j b)`` (Orientation) or ``g = (x_i - x_j) . (R_j b)``
+    (Inline, ``x`` the point ``keys`` on each body), with ``a`` (m, 3) fixed to body ``i`` and
+    ``b`` (m, 3) to body ``j`` (design frame, so that ``R = I`` at design)."""
+
+    i: tuple = eqx.field(static=True)
+    j: tuple = eqx.field(static=True)
+    keys: tuple = eqx.field(static=True)
+    a: Float[Array, "m 3"]
+    b: Float[Array, "m 3"]
+
+
+def equation_rows(kind, model: Model, joints) -> EquationRows:
+    """:class:`EquationRows` of `joints` (all of `kind`: :class:`Inline` or
+    :class:`Orientation`). The axes and their perpendicular pairs are computed together,
+    one vectorised evaluation for all joints."""
+    specs = [j for j in joints if kind is Inline or j.kind != "fixed"]
+    if specs:
+        A = jnp.stack([axis_of(model, j.axis) for j in specs])
+        E = jnp.eye(3)[np.asarray([j.hint for j in specs])]
+        B1 = jnp.cross(A, E)
+        B1 = B1 / jnp.linalg.norm(B1, axis=-1, keepdims=True)
+        B2 = jnp.cross(A, B1)
+        table = jnp.concatenate([jnp.eye(3), A, B1, B2])
+    else:
+        table = jnp.eye(3)
+    n = len(specs)
+    at = {id(j): k for k, j in enumerate(specs)}
+    ia, ib, I, J, keys = [], [], [], [], []
+    for j in joints:
+        if kind is Inline:
+            k = at[id(j)]
+            pairs = [(0, 3 + n + k), (0, 3 + 2 * n + k)]  # a unused
+        elif j.kind == "fixed":
+            pairs = [(0, 1), (1, 2), (2, 0)]
+        else:
+            k = at[id(j)]
+            ax, b1, b2 = 3 + k, 3 + n + k, 3 + 2 * n + k
+            pairs = [(ax, b1), (ax, b2)] if j.kind == "revolute" else [(b2, b1)]
+        for pa, pb in pairs:
+            ia.append(pa)
+            ib.append(pb)
+            I.append(j.i)
+            J.append(j.j)
+            keys.append(getattr(j, "key", None))
+    return EquationRows(
+        tuple(I), tuple(J), tuple(keys), table[np.asarray(ia)], table[np.asarray(ib)]
+    )
+
+
 def batch_residual(kind, model: Model, ext, joints, bodies=None):
-    """Stacked residuals of joints of one kind (same order as ``joints``)."""
+    """Stacked residuals of joints of one kind (same order as ``joints``). For
+    :class:`Inline` and :class:`Orientation` joints ``bodies`` (if given) index the ends of
+    each equation (:func:`equation_rows`), not of each joint."""
+    if kind in (Inline, Orientation):
+        rows = equation_rows(kind, model, joints)
+        I, J = (rows.i, rows.j) if bodies is None else bodies
+        _, R, _ = ext
+        b = jnp.einsum("nab,nb->na", R[jnp.asarray(J)], rows.b)
+        if kind is Orientation:
+            a = jnp.einsum("nab,nb->na", R[jnp.asarray(I)], rows.a)
+            return jnp.sum(a * b, axis=-1)
+        X = _points(model, rows.keys)
+        d = _world_points(ext, I, X) - _world_points(ext, J, X)
+        return jnp.sum(d * b, axis=-1)
     I, J = _pair(joints, bodies)
     if kind is Spherical:
         X = _points(model, [j.key for j in joints])
@@ -511,7 +530,29 @@ def batch_residual(kind, model: Model, ext, joints, bodies=None):
     raise TypeError(kind)
 
 
+def torsion_arms(model: Model, bars):
+    """Per anti-roll bar (:class:`TorsionBar`): its unit axis ``a`` (k, 3) and each half's
+    design arm from pivot to arm hardpoint normal to ``a`` (k, 2, 3)."""
+    a = jnp.stack([_unit(e.axis) for e in bars])
+    keys = [[ks for ks in e.arm_keys] for e in bars]
+    u0 = jnp.stack([jnp.stack([model.points[t] - model.points[f] for f, t in ks]) for ks in keys])
+    return a, u0 - jnp.sum(u0 * a[:, None], axis=-1, keepdims=True) * a[:, None]
+
+
+def torsion_angle(a, u0, R):
+    """A bar half's angle about ``a`` (rad): of its arm ``u0`` turned by ``R``."""
+    u = jnp.einsum("...ij,...j->...i", R, u0)
+    return jnp.arctan2(jnp.sum(a * jnp.cross(u0, u), axis=-1), jnp.sum(u0 * u, axis=-1))
+
+
 def batch_deflection(kind, model: Model, ext, elems, bodies=None):
+    if kind is TorsionBar:
+        _, R, _ = ext
+        L, Rt = ([e.left for e in elems], [e.right for e in elems]) if bodies is None else bodies
+        a, u0 = torsion_arms(model, elems)
+        tl = torsion_angle(a, u0[:, 0], R[jnp.asarray(L)])
+        tr = torsion_angle(a, u0[:, 1], R[jnp.asarray(Rt)])
+        return tl - tr
     if kind is Bushing:
         p, R, _ = ext
         X = _points(model, [e.key for e in elems])
@@ -531,6 +572,8 @@ def batch_deflection(kind, model: Model, ext, elems, bodies=None):
 
 
 def batch_force(kind, elems, d):
+    if kind is TorsionBar:
+        return jnp.stack([jnp.asarray(e.rate, d.dtype) for e in elems]) * d
     if kind is Bushing:
         rates = jnp.stack([jnp.concatenate([e.k, e.kt]) for e in elems])
         f = rates * d
@@ -603,7 +646,32 @@ def line_forces(lines, L):
 
 
 BATCHED_JOINTS = (Spherical, Distance)
-BATCHED_ELEMENTS = (Bushing,)
+BATCHED_ELEMENTS = (Bushing, TorsionBar)
+# Joints whose equations are evaluated together per kind, one row per equation, though their
+# multipliers keep the order of the other joints (after the batched kinds).
+ROW_JOINTS = (Inline, Orientation)
+
+
+def rest_residuals(model: Model, ext, poses: Poses, joints):
+    """The residuals of `joints` (not of the batched kinds) concatenated in their order: the
+    :data:`ROW_JOINTS` kinds evaluated together per kind, any other through its own
+    ``residual``."""
+    parts, where = [], []
+    sizes = [j.size() for j in joints]
+    starts = np.cumsum([0] + sizes)
+    for kind in ROW_JOINTS:
+        idx = [k for k, j in enumerate(joints) if type(j) is kind]
+        if idx:
+            parts.append(batch_residual(kind, model, ext, [joints[k] for k in idx]))
+            where += [np.arange(starts[k], starts[k + 1]) for k in idx]
+    for k, j in enumerate(joints):
+        if type(j) not in ROW_JOINTS:
+            parts.append(j.residual(model, poses))
+            where.append(np.arange(starts[k], starts[k + 1]))
+    if not parts:
+        return jnp.zeros((0,))
+    order = np.argsort(np.concatenate(where), kind="stable")
+    return jnp.concatenate(parts)[order]
 
 
 def grouped(items, batched):
