@@ -3,7 +3,8 @@
 
 The solver's Newton steps and the compliance matrix use the Jacobian in the local
 coordinates at the current poses, assembled from closed-form blocks (ball joints, distance
-links, springs and stops, bushings) and the forward-mode blocks of the other pieces. The
+links, inline and orientation joints, springs and stops, bushings, anti-roll bars) and the
+forward-mode blocks of the other pieces (the rack, the wheels). The
 assembled residual and Jacobian are checked here at states far from equilibrium,
 with random multipliers and loads, bodies turned by up to several degrees and moved by
 centimetres (bump and rebound stops engaged on some), so that every geometric-stiffness term

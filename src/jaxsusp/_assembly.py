@@ -18,10 +18,11 @@ instead of probing the whole residual with one direction per colour of the globa
 The pieces add up to the residual: :func:`assembled` returns both, and
 ``tests/test_assembly.py`` checks them against ``_residual_solve`` and ``jax.jacfwd`` of it.
 Elements and joints of the batched kinds (:data:`jaxsusp._model.BATCHED_ELEMENTS`,
-:data:`~jaxsusp._model.BATCHED_JOINTS`) form one group per kind; any other (a coil spring, a
-stop, the anti-roll bar, an inline or orientation joint, a custom kind) is a group of one,
-evaluated through its own ``deflection`` and ``force`` (or ``residual``) on the bodies it
-joins, so a new element type needs no code here.
+:data:`~jaxsusp._model.BATCHED_JOINTS`) form one group per kind, and so do springs and stops
+together and the inline and orientation joints (:data:`~jaxsusp._model.ROW_JOINTS`, one item
+per equation); any other (a custom kind) is a group of one, evaluated through its own
+``deflection`` and ``force`` (or ``residual``) on the bodies it joins, so a new element type
+needs no code here.
 
 The chassis is fixed: an item's end on the chassis reads an unknown that is always zero (the
 padding entry of the unknowns) and writes to a row that is dropped.
