@@ -65,6 +65,7 @@ from ._rotation import (
     exp_so3,
     exp_so3_local,
     left_jacobian,
+    left_jacobian_inverse,
     left_jacobian_local,
     log_so3,
     skew,
@@ -624,10 +625,15 @@ def _line_block(law, geo, Y):
     return -gL * phi[:, None] / F0, B / F0
 
 
-def _relative_log(S, w):
-    """``log(exp(w) S)``: the bushing's rotation after a small turn ``w`` of body i (in
-    body j's frame); differentiated at ``w = 0`` only."""
-    return log_so3(exp_so3_local(w) @ S)
+def _log_hessian(phi, Jinv, m):
+    """Hessian in ``w`` at 0 of ``m . log(exp(w) S)`` with ``phi = log(S)``, ``Jinv`` the
+    inverse left Jacobian there. ``d log(exp(w) S) / dw = J_l^-1(psi(w)) J_l(w)``; its
+    derivative at 0 along ``e_j`` is the derivative of ``J_l^-1`` along
+    ``g_j = J_l^-1(phi) e_j`` (forward mode over that closed form) plus
+    ``J_l^-1(phi) [e_j]x / 2``."""
+    D = jax.vmap(lambda v: jax.jvp(left_jacobian_inverse, (phi,), (v,))[1])(Jinv.T)
+    T = jnp.einsum("a,jai->ij", m, D) + 0.5 * skew(Jinv.T @ m)
+    return 0.5 * (T + T.T)
 
 
 def _bushing_block(model, es, geo, Y):
@@ -650,9 +656,9 @@ def _bushing_block(model, es, geo, Y):
     dx = x_i - x_j
     t = jnp.einsum("kil,kl->ki", A, dx)
     S = jnp.einsum("kai,kaj->kij", R_j, R_i)  # R_j^T R_i
-    zero = jnp.zeros((k, 3))
-    phi0 = jax.vmap(_relative_log)(S, zero)
-    Jg = jax.vmap(jax.jacfwd(_relative_log, argnums=1))(S, zero)  # (k, 3, 3)
+    phi0 = jax.vmap(log_so3)(S)
+    # d log(exp(w) S) / dw at 0 is the inverse left Jacobian at log(S).
+    Jg = jax.vmap(left_jacobian_inverse)(phi0)  # (k, 3, 3)
     rho = jnp.einsum("kai,ka->ki", Bf, phi0)
     d = jnp.concatenate([t, rho], axis=1)
     f, df = jax.jvp(lambda d: batch_force(Bushing, es, d), (d,), (jnp.ones_like(d),))
@@ -675,7 +681,7 @@ def _bushing_block(model, es, geo, Y):
     H = H.at[:, 3:6, 9:12].add(-rx @ ax).at[:, 9:12, 3:6].add(-ax @ rx)
     # Rotational forces (moments) times the Hessian of rho.
     m = jnp.einsum("kai,ki->ka", Bf, f[:, 3:])  # B f_r
-    Hg = jax.vmap(jax.hessian(lambda S, w, m: m @ _relative_log(S, w), argnums=1))(S, zero, m)
+    Hg = jax.vmap(_log_hessian)(phi0, Jg, m)
     W6 = jnp.concatenate([RjT, -RjT], axis=-1)  # (k, 3, 6) over (delta_i, delta_j)
     Hr = jnp.einsum("kai,kab,kbj->kij", W6, Hg, W6)
     u = jnp.einsum("kab,kb->ka", R_j, jnp.einsum("kba,kb->ka", Jg, m))  # R_j Jg^T m
