@@ -642,8 +642,9 @@ def _bushing_block(model, es, geo, Y):
     ``Q = -D^T f``, and its Jacobian ``-D^T f' D`` less the forces times the deflections'
     Hessians. A turn ``delta_i``, ``delta_j`` of the bodies turns ``R_j^T R_i`` into
     ``exp(w) R_j^T R_i`` with ``w = R_j^T (delta_i - delta_j - delta_j x delta_i / 2)`` to
-    second order (Baker-Campbell-Hausdorff); the first and second derivatives of
-    ``w -> log(exp(w) S)`` at 0 are taken by forward mode over its three unknowns."""
+    second order (Baker-Campbell-Hausdorff); the first derivative of
+    ``w -> log(exp(w) S)`` at 0 is the inverse left Jacobian at ``log(S)``, the second
+    :func:`_log_hessian`."""
     from ._equilibrium import F0
 
     x_i, r_i, x_j, r_j, p_j, R_j, R_i = geo
