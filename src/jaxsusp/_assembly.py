@@ -493,7 +493,7 @@ def _ball_block(geo, Y):
 
 def _distance_block(geo, L0, Y):
     """Distance links: ``g = (|x_i - x_j|^2 - L0^2) / (2 L0)``."""
-    from ._equilibrium import F0, K0
+    from ._equilibrium import K0
 
     x_i, r_i, x_j, r_j = geo[:4]
     lam = Y[:, 12] * K0
@@ -504,12 +504,7 @@ def _distance_block(geo, L0, Y):
     g = (jnp.sum(d * d, axis=-1) - L0**2) / (2.0 * L0)
     H = jnp.einsum("kcq,kcr->kqr", D, D) / L0[:, None, None]
     H = H + _rotation_hessians(n, r_i, n, r_j, 12)
-    B = jnp.zeros(Y.shape[:1] + (13, 13))
-    B = B.at[:, :12, :12].set(-lam[:, None, None] * H / F0)
-    B = B.at[:, :12, 12].set(-G * (K0 / F0))
-    B = B.at[:, 12, :12].set(G)
-    Q = -G * lam[:, None]
-    return jnp.concatenate([Q / F0, g[:, None]], axis=1), B
+    return _joint_row_block(G, H, lam, g)
 
 
 def _torsion_block(model, bars, R_l, R_r, Y):

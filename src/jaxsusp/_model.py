@@ -534,8 +534,9 @@ def torsion_arms(model: Model, bars):
     """Per anti-roll bar (:class:`TorsionBar`): its unit axis ``a`` (k, 3) and each half's
     design arm from pivot to arm hardpoint normal to ``a`` (k, 2, 3)."""
     a = jnp.stack([_unit(e.axis) for e in bars])
-    keys = [[ks for ks in e.arm_keys] for e in bars]
-    u0 = jnp.stack([jnp.stack([model.points[t] - model.points[f] for f, t in ks]) for ks in keys])
+    u0 = jnp.stack(
+        [jnp.stack([model.points[t] - model.points[f] for f, t in e.arm_keys]) for e in bars]
+    )
     return a, u0 - jnp.sum(u0 * a[:, None], axis=-1, keepdims=True) * a[:, None]
 
 
