@@ -1,15 +1,19 @@
-"""Reduced coordinates (:mod:`jaxsusp._reduced`): bodies hung on ball joints.
+"""Reduced coordinates (:mod:`jaxsusp._reduced`): bodies hung on ball joints, hinges and
+sliders.
 
 Checked against the full formulation (every body free, every ball joint with its
 multipliers, :func:`jaxsusp._equilibrium._residual_solve`), which stays in the code as the
 independent second method:
 
-- the unknowns counted per template (the five-link axle: 52 instead of 100);
+- the unknowns counted per template (the five-link axle: 42 instead of 100), and which
+  bodies are hinges (the anti-roll bar halves) and sliders (the rack);
+- along any reduced motion, the joints that the hinges and sliders eliminate hold;
 - the reduced Jacobian in closed form (the trimmed model's assembled blocks, mapped, plus
   the forces times the positions' second derivatives) equals ``jax.jacfwd`` of the reduced
   residual at states far from equilibrium, with random multipliers and loads;
 - at a loaded solution of the reduced system, the full residual with the recovered
-  multipliers of the eliminated ball joints (their joint forces) is zero.
+  multipliers of the eliminated ball joints and of the hinges' and sliders' joints (their
+  joint forces) is zero.
 """
 
 import equinox as eqx
@@ -38,10 +42,44 @@ def test_unknowns_per_template():
         for b in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
             assert tree.parent[b] == R.ROOT
     assert counts == {
-        "double_wishbone.toml": (88, 52),
-        "macpherson.toml": (92, 68),
-        "multilink_front.toml": (100, 52),
+        "double_wishbone.toml": (88, 34),
+        "macpherson.toml": (92, 50),
+        "multilink_front.toml": (100, 42),
     }
+
+
+def test_hinges_and_sliders():
+    for name in SHIPPED:
+        model = load_named(name)
+        tree = R.tree_of(model)
+        arb = [b for b, n in enumerate(model.body_names) if n.endswith(".arb")]
+        assert tree.mode[model.rack] == "slider"
+        assert [b for b, m in enumerate(tree.mode) if m == "hinge"] == arb
+        assert all(tree.mode[w.carrier] == "free" for w in model.wheels)
+        # what they eliminate: the rack's inline + fixed orientation, the bars' revolutes
+        kinds = sorted(type(model.joints[k]).__name__ for k in tree.constrained)
+        assert kinds == ["Inline"] + ["Orientation"] * (1 + len(arb))
+
+
+@pytest.mark.parametrize("name", SHIPPED + CHRONO)
+def test_eliminated_constraints_hold_along_reduced_motions(name):
+    model = load_named(name)
+    tree = R.tree_of(model)
+    ref = model.design_poses()
+    joints = [model.joints[k] for k in tree.constrained]
+    assert joints  # every shipped and Chrono axle has a rack in a housing
+
+    @jax.jit
+    def residuals(z):
+        P = R.poses(model, ref, z)
+        return jnp.concatenate([j.residual(model, P) for j in joints]), P
+
+    for k in range(3):
+        z = 0.2 * jax.random.normal(jax.random.PRNGKey(10 + k), (tree.nz,))
+        g, P = residuals(z)
+        assert float(jnp.max(jnp.abs(g))) < 1e-14
+        # and the motion is not trivial: the rack moved along its axis
+        assert float(jnp.linalg.norm(P.p[model.rack] - ref.p[model.rack])) > 1e-3
 
 
 @pytest.mark.parametrize("name", SHIPPED + CHRONO)
@@ -79,3 +117,5 @@ def test_recovered_multipliers_balance_the_full_residual(name):
     # the ball joints carry kN here: the recovered multipliers are not trivially zero
     _, elim = E._equation_index(model)
     assert float(jnp.max(jnp.abs(st.lam[elim]))) > 1e3
+    # and the rack's housing and the bars' bearings carry loads (N, N*m) of their own
+    assert float(jnp.max(jnp.abs(st.lam[E._constraint_index(model)]))) > 10.0

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _reduced as reduced
 from ._equilibrium import F0, State, local_jacobian
 from ._linalg import solve, with_model_linalg
 from ._model import Model
@@ -33,14 +34,29 @@ def _dof_rows(model: Model):
     return jnp.array(rows)
 
 
-def _dof_unknowns(model: Model):
-    """The DOFs' rows among the solver's unknowns (reduced coordinates: the carriers and
-    the rack are roots of the tree, so their coordinates are unknowns of their own)."""
+def dof_loads(model: Model, n: int):
+    """``E`` (n, 18): the DOFs' generalized forces among the solver's ``n`` unknowns (rows),
+    so that ``E^T x`` reads the DOFs' displacements from the unknowns ``x``. The carriers
+    are free roots of the tree (:mod:`jaxsusp._reduced`): their six coordinates are
+    unknowns of their own. A rack that slides in its housing has one unknown, its travel
+    ``s`` along the housing's axis ``a``: its translation is ``a s`` and it does not turn,
+    so its rows of ``E`` are ``a`` (x, y, z) and zero (rotations): the DOFs the housing fixes
+    read zero, as in the full layout."""
     tree = tree_of(model)
-    rows = []
-    for body in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
-        rows.extend(tree.dof(body))
-    return jnp.array(rows)
+    rows, cols = [], []
+    for k, body in enumerate((model.wheels[0].carrier, model.wheels[1].carrier, model.rack)):
+        if tree.mode[body] == "slider":
+            rows += [tree.trans_cols[body][0]] * 3
+            cols += [6 * k, 6 * k + 1, 6 * k + 2]
+        else:
+            rows += tree.trans_cols[body] + tree.rot_cols[body]
+            cols += list(range(6 * k, 6 * k + 6))
+    w = jnp.ones(len(rows))
+    sliders = [b for b in (model.rack,) if tree.mode[b] == "slider"]
+    if sliders:
+        a = reduced.axes(model, tree)[tree.axis_index(model.rack)]
+        w = w.at[len(rows) - 3 :].set(a)
+    return jnp.zeros((n, 18)).at[np.asarray(rows), np.asarray(cols)].set(w)
 
 
 def tangent(model: Model, state: State) -> Float[Array, "n n"]:
@@ -57,10 +73,9 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
 def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
     A = tangent(model, state)
-    rows = _dof_unknowns(model)
-    E = jnp.zeros((A.shape[0], 18)).at[rows, jnp.arange(18)].set(1.0)
+    E = dof_loads(model, A.shape[0])
     X = solve(A, E)
-    return -X[rows, :] / F0
+    return -(E.T @ X) / F0
 
 
 @eqx.filter_custom_jvp
@@ -95,12 +110,12 @@ def compliance_from_factors(model: Model, state: State, factors: Factors):
     """
     n = factors.lu.shape[0]
     m = n - 3
-    rows = _dof_unknowns(model)
-    rhs = jnp.zeros((n, 21)).at[rows, jnp.arange(18)].set(1.0)
-    rhs = rhs.at[m + jnp.arange(3), 18 + jnp.arange(3)].set(1.0)
+    E = dof_loads(model, n)
+    rhs = jnp.concatenate([E, jnp.zeros((n, 3)).at[m + jnp.arange(3), jnp.arange(3)].set(1.0)], 1)
     X = _inverse_apply(model, state, jax.lax.stop_gradient(factors), rhs)
-    X1, X2 = X[rows, :18], X[m:, :18]
-    V1, V2 = X[rows, 18:], X[m:, 18:]
+    EX = E.T @ X
+    X1, X2 = EX[:, :18], X[m:, :18]
+    V1, V2 = EX[:, 18:], X[m:, 18:]
     Z = X1 - V1 @ solve(V2, X2)
     return -Z / F0
 

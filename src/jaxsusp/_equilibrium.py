@@ -20,7 +20,9 @@ solver serves every load case): wheel height (``z_wc - z_0``; with a tyre, the p
 
 The solver works in reduced coordinates (:mod:`jaxsusp._reduced`): a body hung on a ball
 joint has only its rotation as unknown, its position follows from the joint, and the joint
-has no multipliers (the five-link axle: 52 unknowns instead of 100). Its residual
+has no multipliers; a body that only turns about, or slides along, an axis fixed to the
+chassis (an anti-roll bar half, the rack) has one unknown and its joints none (the five-link
+axle: 42 unknowns instead of 100). Its residual
 (:func:`_residual_reduced`) is the full one of the model without those joints, the
 generalized forces mapped by virtual work; its roots are the full system's, and the
 eliminated joints' multipliers are recovered after the solve (``State.lam`` is in the full
@@ -364,6 +366,20 @@ def _equation_index(model: Model):
     return np.asarray(kept, int), np.asarray(elim, int).reshape(-1, 3)
 
 
+def _constraint_index(model: Model):
+    """The full joint-equation indices (``State.lam``) of the joints the hinges and sliders
+    make identically true (:attr:`jaxsusp._reduced.Tree.constrained`), in that order."""
+    joints = model.joints
+    first, k = {}, 0
+    for n in _equation_order(joints):
+        first[n] = k
+        k += joints[n].size()
+    tree = reduced.tree_of(model)
+    return np.asarray(
+        [first[n] + e for n in tree.constrained for e in range(joints[n].size())], int
+    )
+
+
 def n_unknowns(model: Model) -> int:
     """The solver's unknowns: reduced motions, kept multipliers, three driver unknowns."""
     return reduced.tree_of(model).nz + n_joint_eqs(reduced.trimmed(model)) + 3
@@ -413,8 +429,12 @@ def _full_multipliers(model: Model, poses: Poses, lam_kept, up, phi, loads: Load
     Q, *_ = generalized_forces(trim, poses, jnp.zeros(nq), lam_kept, up, phi, loads)
     kept, elim = _equation_index(model)
     lam = jnp.zeros(n_joint_eqs(model), lam_kept.dtype).at[kept].set(lam_kept)
+    lam_balls = reduced.eliminated_multipliers(model, Q)
     if elim.shape[0]:
-        lam = lam.at[elim.reshape(-1)].set(reduced.eliminated_multipliers(model, Q).reshape(-1))
+        lam = lam.at[elim.reshape(-1)].set(lam_balls.reshape(-1))
+    cons = _constraint_index(model)
+    if cons.shape[0]:
+        lam = lam.at[cons].set(reduced.constraint_multipliers(model, poses, Q, lam_balls))
     return lam
 
 
@@ -564,7 +584,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
         steps=newton.newton,
         chords=newton.chords,
     )
-    return state, solution_factors(fac, y, model.n_bodies)
+    return state, solution_factors(fac, y, reduced.tree_of(model).n_free)
 
 
 class _Outcome(eqx.Module):
@@ -587,7 +607,7 @@ def _root(args, y0, factors, fresh, *, max_steps):
     sol = optx.root_find(
         _residual_reduced,
         DampedNewton(
-            n_bodies=model.n_bodies,
+            n_bodies=reduced.tree_of(model).n_free,
             rotations_first=True,
             n_motion=reduced.tree_of(model).nz,
             atol=ATOL,
@@ -629,7 +649,7 @@ def blank_factors(model: Model) -> Factors:
     """Placeholder factors of the solver's Jacobian (the carry of a scan before its first
     solve, which forms its own: ``_solve_factored(..., fresh=True)``)."""
     dtype = jnp.result_type(float)
-    return _solver.blank_factors(n_unknowns(model), model.n_bodies, dtype, True)
+    return _solver.blank_factors(n_unknowns(model), reduced.tree_of(model).n_free, dtype, True)
 
 
 def _solve(model, drivers, loads, init, max_steps):

@@ -1,26 +1,43 @@
-"""Reduced coordinates: bodies hung on ball joints.
+"""Reduced coordinates: bodies hung on ball joints, hinges and sliders.
 
 A body joined to another by a ball joint is placed by that joint: its rotation is an
 unknown, its position follows from the point it shares with its parent. So a ball joint
 costs three unknowns (the child's rotation) instead of nine (the child's translation and
-the joint's three multipliers, with three equations). The five-link axle's four links per
-corner hang on the wheel carrier this way: 52 unknowns instead of 100.
+the joint's three multipliers, with three equations). A body that can only turn about an
+axis fixed to the chassis, or only slide along one, has one unknown. The five-link axle's
+four links per corner hang on the wheel carrier, and its rack slides in its housing: 42
+unknowns instead of 100 (double wishbone 34 instead of 88, MacPherson 50 instead of 92).
 
 **The tree.** Built from the topology (static data) once per model structure:
 
-- the wheel carriers and the rack are *roots* (free bodies: rotation and translation), so
-  that the compliance matrix reads their coordinates directly;
+- the wheel carriers and the rack are *roots* (translation unknowns of their own), so that
+  the compliance matrix reads their coordinates directly;
 - from them, every ball joint to a body not yet placed hangs that body on the one it joins
   (breadth first), then any body with a ball joint to the chassis hangs on the chassis;
 - the bodies left are roots too, and hang what their ball joints reach.
 
 Ball joints not used by the tree (a closed loop) stay joints with their multipliers, as do
-all other joints.
+all other joints but these two:
 
-**Unknowns** (the solver's ``y``): the rotation increment ``theta`` of every body (global
-axes, ``R = exp(theta) R_ref``), body by body; the translation increment of each root; the
-multipliers of the kept joints (``lambda / K0``); the two wheels' vertical forces and the
-steering-wheel angle, as in the full layout (:mod:`jaxsusp._equilibrium`).
+- a **hinge**: a body hung on the chassis by a ball joint with a revolute joint to the
+  chassis as well (an anti-roll bar half). Its rotation is ``theta = a phi`` about the
+  revolute axis ``a`` (fixed to the chassis, so the same in every pose it reaches): one
+  unknown ``phi``, and the revolute joint's two equations hold identically;
+- a **slider**: a root other than a wheel carrier with an inline joint and a fixed
+  orientation joint to the chassis (a rack in its housing). It does not turn and moves by
+  ``a s`` along the inline joint's axis: one unknown ``s``, and the five equations of the
+  two joints hold identically.
+
+Their joints carry no multipliers in the solve; :func:`constraint_multipliers` recovers
+them after it, as :func:`eliminated_multipliers` does the ball joints'.
+
+**Unknowns** (the solver's ``y``): the rotation increments ``theta`` (global axes, ``R =
+exp(theta) R_ref``) of the free bodies, three each, body by body (what the solver's local
+coordinates act on, :mod:`jaxsusp._solver`); the hinges' angles; the translation increments
+of the roots (three, or a slider's one); the multipliers of the kept joints (``lambda /
+K0``); the two wheels' vertical forces and the steering-wheel angle, as in the full layout
+(:mod:`jaxsusp._equilibrium`). A hinge's angle and a slider's travel are additive: the
+local coordinate at any pose is the increment of the unknown itself.
 
 **Positions.** A hung body's position is a sum along its chain up to a root (or the
 chassis): ``p_c = p_root + sum_a s_a R_a (X_a - Xref_a)`` over the chain's bodies ``a``
@@ -37,7 +54,8 @@ the eliminated ball joints are what the children's forces leave, recovered after
 **Jacobian.** ``J_red = T^T J T + H``, with ``J`` the full Jacobian of the model without
 the eliminated joints and ``H`` the forces times the second derivatives of the positions:
 each chain entry gives ``s _hess(F_c, lever)`` on its body's rotation (the position is
-linear in translations, and each term depends on one rotation only). Both in closed form
+linear in translations, and each term depends on one rotation only; a hinge's rotation is
+linear in its angle, so its entry is ``a^T H a``, and a slider's is none). Both in closed form
 at zero increments, and block by block: each element's and joint's block over the full
 increments of its bodies is mapped by its own rows of ``T`` to the reduced unknowns its
 bodies move with (a bushing on a link: the link's rotation and the carrier's six), and
@@ -55,7 +73,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._assembly import _hess
-from ._model import CHASSIS, Poses, Spherical
+from ._linalg import small_solve
+from ._model import CHASSIS, Inline, Orientation, Poses, Spherical, axis_of
 from ._rotation import exp_so3, skew
 
 ROOT = -2
@@ -73,36 +92,58 @@ class Tree:
     entries: tuple  # chain entries (c, a, s, key) of each hung body's position
     base: tuple  # per hung body c: ("root", body) or ("chassis", key); None for roots
     descendants: tuple  # per eliminated joint: the bodies of the child's subtree
+    # One-unknown bodies (module doc): per body "free", "hinge" or "slider"; the hinges' and
+    # sliders' (body, joints) with the joint whose axis they move along first.
+    mode: tuple = ()
+    axial: tuple = ()  # ((body, (joint indices...)), ...): hinges, then sliders
+    rot_cols: tuple = ()  # per body: the unknowns of its rotation (3, 1 or none)
+    trans_cols: tuple = ()  # per body: the unknowns of its translation (roots: 3 or 1)
 
     @property
     def n_roots(self) -> int:
         return len(self.roots)
 
     @property
+    def free(self) -> tuple:
+        """The bodies with three rotation unknowns (the first ``3 n_free`` unknowns)."""
+        return tuple(b for b in range(self.nb) if self.mode[b] == "free")
+
+    @property
+    def n_free(self) -> int:
+        return len(self.free)
+
+    @property
+    def constrained(self) -> tuple:
+        """The joints the one-unknown bodies make identically true (no multipliers)."""
+        return tuple(k for _, ks in self.axial for k in ks)
+
+    @property
     def nz(self) -> int:
-        """Motion unknowns: rotations of every body, translations of the roots."""
-        return 3 * self.nb + 3 * self.n_roots
+        """Motion unknowns: rotations of the bodies, translations of the roots."""
+        return sum(len(c) for c in self.rot_cols) + sum(len(c) for c in self.trans_cols)
 
     def rot(self, b: int) -> list:
-        return list(range(3 * b, 3 * b + 3))
+        return list(self.rot_cols[b])
 
     def trans(self, b: int) -> list:
-        k = self.roots.index(b)
-        return list(range(3 * self.nb + 3 * k, 3 * self.nb + 3 * k + 3))
+        return list(self.trans_cols[b])
 
-    def dof(self, b: int) -> list:
-        """Indices of a root's (x, y, z, rx, ry, rz) among the unknowns."""
-        return self.trans(b) + self.rot(b)
+    def axis_index(self, b: int) -> int:
+        """Index of a hinge or slider among :attr:`axial` (its axis in :func:`axes`)."""
+        return [a for a, _ in self.axial].index(b)
 
 
 def _signature(model):
     def sig(j):
-        return (
-            type(j) is Spherical,
-            getattr(j, "i", None),
-            getattr(j, "j", None),
-            getattr(j, "key", None),
-        )
+        if type(j) is Spherical:
+            tag = "ball"
+        elif type(j) is Inline:
+            tag = "inline"
+        elif type(j) is Orientation and j.kind in ("fixed", "revolute"):
+            tag = j.kind
+        else:
+            tag = "other"
+        return (tag, getattr(j, "i", None), getattr(j, "j", None), getattr(j, "key", None))
 
     joints = tuple(sig(j) for j in model.joints)
     carriers = tuple(w.carrier for w in model.wheels)
@@ -116,7 +157,7 @@ def tree_of(model) -> Tree:
 @functools.cache
 def _tree(sig) -> Tree:
     nb, joints, carriers, rack = sig
-    balls = [(k, i, j, key) for k, (is_ball, i, j, key) in enumerate(joints) if is_ball]
+    balls = [(k, i, j, key) for k, (tag, i, j, key) in enumerate(joints) if tag == "ball"]
     parent: list = [None] * nb
     via: dict = {}  # child -> (joint index, sign, key)
     used: set = set()
@@ -193,8 +234,65 @@ def _tree(sig) -> Tree:
 
     eliminated = tuple((via[c][0], c, via[c][1]) for c in range(nb) if c in via)
     descendants = tuple(tuple(subtree(c)) for _, c, _ in eliminated)
+
+    # One-unknown bodies: a hinge turns about a revolute joint's axis to the chassis, on a
+    # ball joint to the chassis; a slider (a root, not a wheel carrier) moves along an
+    # inline joint's axis to the chassis with a fixed orientation joint to it.
+    def to_chassis(tag, b):
+        return [
+            k
+            for k, (t, i, j, _) in enumerate(joints)
+            if t == tag and k not in used and {i, j} == {b, CHASSIS}
+        ]
+
+    mode = ["free"] * nb
+    hinges, sliders = [], []
+    for b in range(nb):
+        if parent[b] == CHASSIS and to_chassis("revolute", b):
+            k = to_chassis("revolute", b)[0]
+            hinges.append((b, (k,)))
+            used.add(k)
+            mode[b] = "hinge"
+        elif (
+            parent[b] == ROOT
+            and b not in carriers
+            and to_chassis("inline", b)
+            and to_chassis("fixed", b)
+        ):
+            ks = (to_chassis("inline", b)[0], to_chassis("fixed", b)[0])
+            sliders.append((b, ks))
+            used.update(ks)
+            mode[b] = "slider"
+    rot_cols: list = [()] * nb
+    n = 0
+    for b in range(nb):
+        if mode[b] == "free":
+            rot_cols[b] = (n, n + 1, n + 2)
+            n += 3
+    for b, _ in hinges:
+        rot_cols[b] = (n,)
+        n += 1
+    trans_cols: list = [()] * nb
+    for b in roots:
+        w = 1 if mode[b] == "slider" else 3
+        trans_cols[b] = tuple(range(n, n + w))
+        n += w
+
     kept = tuple(k for k in range(len(joints)) if k not in used)
-    return Tree(nb, tuple(parent), roots, kept, eliminated, entries, tuple(base), descendants)
+    return Tree(
+        nb,
+        tuple(parent),
+        roots,
+        kept,
+        eliminated,
+        entries,
+        tuple(base),
+        descendants,
+        tuple(mode),
+        tuple(hinges + sliders),
+        tuple(rot_cols),
+        tuple(trans_cols),
+    )
 
 
 def trimmed(model):
@@ -223,16 +321,57 @@ def _levers(model, tree: Tree, R):
     return jnp.einsum("kab,kb->ka", R[a], X - Xref)
 
 
+def axes(model, tree: Tree):
+    """World axes (len(axial), 3) of the hinges and sliders: the axis of the revolute or
+    inline joint each turns or slides along (fixed to the chassis, so the same at every
+    pose the body reaches)."""
+    if not tree.axial:
+        return jnp.zeros((0, 3))
+    return jnp.stack([axis_of(model, model.joints[ks[0]].axis) for _, ks in tree.axial])
+
+
+def rotations(model, tree: Tree, z, ax=None):
+    """The rotation increments ``theta`` (nb, 3) at the motion unknowns ``z``: three
+    unknowns of a free body, ``a phi`` of a hinge, none of a slider."""
+    nb = tree.nb
+    parts = [z[: 3 * tree.n_free].reshape(-1, 3)]
+    hinges = [b for b, _ in tree.axial if tree.mode[b] == "hinge"]
+    if hinges:
+        ax = axes(model, tree) if ax is None else ax
+        phi = z[np.asarray([tree.rot_cols[b][0] for b in hinges], int)]
+        parts.append(ax[: len(hinges)] * phi[:, None])
+    parts.append(jnp.zeros((1, 3), z.dtype))
+    stacked = jnp.concatenate(parts)
+    pos = {b: k for k, b in enumerate(tree.free)}
+    pos.update({b: tree.n_free + k for k, b in enumerate(hinges)})
+    zero = tree.n_free + len(hinges)
+    return stacked[np.asarray([pos.get(b, zero) for b in range(nb)], int)]
+
+
+def _translations(model, tree: Tree, z, ax=None):
+    """The roots' translations (roots, 3) at ``z``: three unknowns, or ``a s`` of a slider."""
+    out = []
+    for b in tree.roots:
+        cols = np.asarray(tree.trans_cols[b], int)
+        if tree.mode[b] == "slider":
+            ax = axes(model, tree) if ax is None else ax
+            out.append(ax[tree.axis_index(b)] * z[cols[0]])
+        else:
+            out.append(z[cols])
+    return jnp.stack(out)
+
+
 def poses(model, ref: Poses, z) -> Poses:
     """Poses at the motion unknowns ``z`` (``tree.nz``) from ``ref``: rotations
     ``exp(theta) R_ref`` of every body, roots moved by their translations, hung bodies
     placed by their chains."""
     tree = tree_of(model)
     nb = tree.nb
-    theta = z[: 3 * nb].reshape(nb, 3)
+    ax = axes(model, tree)
+    theta = rotations(model, tree, z, ax)
     R = jax.vmap(exp_so3)(theta) @ ref.R
     roots = np.asarray(tree.roots, int)
-    p = ref.p.at[roots].add(z[3 * nb : tree.nz].reshape(-1, 3))
+    p = ref.p.at[roots].add(_translations(model, tree, z, ax))
     if not tree.entries:
         return Poses(p=p, R=R)
     c, a, s, _ = _entry_arrays(model, tree)
@@ -249,9 +388,10 @@ def poses(model, ref: Poses, z) -> Poses:
 def increments(model, ref: Poses, z):
     """The full layout's body increments ``dq`` (6 per body: ``p - p_ref``, ``theta``) at
     the reduced motion unknowns ``z``."""
-    nb = tree_of(model).nb
+    tree = tree_of(model)
     P = poses(model, ref, z)
-    return jnp.concatenate([P.p - ref.p, z[: 3 * nb].reshape(nb, 3)], axis=1).reshape(-1)
+    theta = rotations(model, tree, z)
+    return jnp.concatenate([P.p - ref.p, theta], axis=1).reshape(-1)
 
 
 @functools.cache
@@ -263,31 +403,63 @@ def _pairs(tree: Tree):
 
 
 @functools.cache
+def _hinge_pairs(tree: Tree) -> tuple:
+    """The pairs (:func:`_pairs`) whose chain body is a hinge: their block times its axis."""
+    pairs, _ = _pairs(tree)
+    return tuple(k for k, (_, a) in enumerate(pairs) if tree.mode[a] == "hinge")
+
+
+def _value_offsets(tree: Tree) -> tuple:
+    """Where :func:`tangent_values` keeps the axes and the hinge pairs' columns."""
+    pairs, _ = _pairs(tree)
+    ax0 = 2 + 9 * len(pairs)
+    return ax0, ax0 + 3 * len(tree.axial)
+
+
+@functools.cache
 def _column_map(tree: Tree, n: int) -> tuple:
     """For each index ``a`` of the full layout (``6 nb`` body increments, then the ``n - 6
     nb`` multipliers and driver unknowns; ``n`` the padding), the reduced unknowns its
     increment moves with and where each coefficient is in :func:`tangent_values`: 1 (index
-    1: rotations, root translations, the multipliers and drivers), or an entry of a pair's
-    block ``-[lever]x`` (the rotation of a chain body moves a hung body)."""
+    1: rotations, root translations, the multipliers and drivers), a component of a hinge's
+    or slider's axis, or an entry of a pair's block ``-[lever]x`` (the rotation of a chain
+    body moves a hung body; for a hinge, that block times its axis)."""
     nb, nz = tree.nb, tree.nz
     nq = 6 * nb
     pairs, _ = _pairs(tree)
+    ax0, hp0 = _value_offsets(tree)
+    hp = {k: m for m, k in enumerate(_hinge_pairs(tree))}
+
+    def translation(b, slot):
+        if tree.mode[b] == "slider":
+            return [(tree.trans_cols[b][0], ax0 + 3 * tree.axis_index(b) + slot)]
+        return [(tree.trans_cols[b][slot], 1)]
+
     out = []
     for a in range(n + 1):
         terms = []
         if a < nq:
             b, slot = divmod(a, 6)
             if slot >= 3:
-                terms.append((3 * b + slot - 3, 1))
+                if tree.mode[b] == "free":
+                    terms.append((tree.rot_cols[b][slot - 3], 1))
+                elif tree.mode[b] == "hinge":
+                    k = ax0 + 3 * tree.axis_index(b) + slot - 3
+                    terms.append((tree.rot_cols[b][0], k))
             elif tree.parent[b] == ROOT:
-                terms.append((tree.trans(b)[slot], 1))
+                terms += translation(b, slot)
             else:
                 kind, what = tree.base[b]
                 if kind == "root":
-                    terms.append((tree.trans(what)[slot], 1))
+                    terms += translation(what, slot)
                 for k, (c, ch) in enumerate(pairs):
-                    if c == b:
-                        terms += [(3 * ch + j, 2 + 9 * k + 3 * slot + j) for j in range(3)]
+                    if c != b:
+                        continue
+                    if tree.mode[ch] == "free":
+                        cols = tree.rot_cols[ch]
+                        terms += [(cols[j], 2 + 9 * k + 3 * slot + j) for j in range(3)]
+                    elif tree.mode[ch] == "hinge":
+                        terms.append((tree.rot_cols[ch][0], hp0 + 3 * hp[k] + slot))
         elif a < n:
             terms.append((nz + a - nq, 1))
         out.append(tuple(terms))
@@ -296,20 +468,33 @@ def _column_map(tree: Tree, n: int) -> tuple:
 
 def tangent_values(model, P: Poses):
     """The coefficients of ``T = d dq / d z`` at zero increments about the poses ``P``:
-    ``[0, 1, blocks]``, a pair ``(c, a)``'s block ``-[sum s lever]x`` (the rotation
-    ``theta_a`` moves ``p_c`` by ``s theta_a x lever`` for each of its chain entries)."""
+    ``[0, 1, blocks, axes, hinge columns]``: a pair ``(c, a)``'s block ``-[sum s lever]x``
+    (the rotation ``theta_a`` moves ``p_c`` by ``s theta_a x lever`` for each of its chain
+    entries), the hinges' and sliders' axes, and for a pair whose chain body is a hinge its
+    block times the hinge's axis."""
     tree = tree_of(model)
-    head = jnp.asarray([0.0, 1.0], P.p.dtype)
-    if not tree.entries:
-        return head
-    pairs, pair_of = _pairs(tree)
-    _, _, s, _ = _entry_arrays(model, tree)
-    lev = (
-        jnp.zeros((len(pairs), 3), P.p.dtype)
-        .at[pair_of]
-        .add(s[:, None] * _levers(model, tree, P.R))
-    )
-    return jnp.concatenate([head, (-skew(lev)).reshape(-1)])
+    parts = [jnp.asarray([0.0, 1.0], P.p.dtype)]
+    blocks = None
+    if tree.entries:
+        pairs, pair_of = _pairs(tree)
+        _, _, s, _ = _entry_arrays(model, tree)
+        lev = (
+            jnp.zeros((len(pairs), 3), P.p.dtype)
+            .at[pair_of]
+            .add(s[:, None] * _levers(model, tree, P.R))
+        )
+        blocks = -skew(lev)
+        parts.append(blocks.reshape(-1))
+    if tree.axial:
+        ax = axes(model, tree)
+        parts.append(ax.reshape(-1))
+        hp = _hinge_pairs(tree)
+        if hp:
+            pairs, _ = _pairs(tree)
+            idx = np.asarray(hp, int)
+            a_of = np.asarray([tree.axis_index(pairs[k][1]) for k in hp], int)
+            parts.append(jnp.einsum("kij,kj->ki", blocks[idx], ax[a_of]).reshape(-1))
+    return jnp.concatenate(parts)
 
 
 def reduced_columns(model, n: int, cols: np.ndarray):
@@ -336,18 +521,33 @@ def reduced_columns(model, n: int, cols: np.ndarray):
 def hessian_blocks(model, P: Poses, Q):
     """``sum_c Q_c . d2 p_c / dz2`` at zero increments about ``P`` for the full generalized
     forces ``Q`` (6 nb), as blocks: each chain entry ``(c, a, s)`` gives
-    ``s _hess(F_c, lever)`` (3 x 3) on the rotation of ``a``. Returns (rows, cols, values)
-    of the entries, ``None`` without hung bodies."""
+    ``s _hess(F_c, lever)`` (3 x 3) on the rotation of ``a`` (of a hinge, ``a^T H a`` on its
+    angle; a slider does not turn). Returns (rows, cols, values) of the entries, ``None``
+    without hung bodies."""
     tree = tree_of(model)
     if not tree.entries:
         return None
     c, a, s, _ = _entry_arrays(model, tree)
     F = Q.reshape(-1, 6)[c, :3]
     blocks = s[:, None, None] * _hess(F, _levers(model, tree, P.R))
-    rows = (3 * a)[:, None, None] + np.arange(3)[None, :, None]
-    cols = (3 * a)[:, None, None] + np.arange(3)[None, None, :]
-    rows, cols = np.broadcast_arrays(rows, cols)
-    return rows.ravel(), cols.ravel(), blocks.reshape(-1)
+    rows, cols, vals = [], [], []
+    free = np.asarray([k for k, b in enumerate(a) if tree.mode[b] == "free"], int)
+    if free.size:
+        rc = np.asarray([tree.rot_cols[b] for b in a[free]], int)
+        r, cc = np.broadcast_arrays(rc[:, :, None], rc[:, None, :])
+        rows.append(r.ravel())
+        cols.append(cc.ravel())
+        vals.append(blocks[free].reshape(-1))
+    hinge = np.asarray([k for k, b in enumerate(a) if tree.mode[b] == "hinge"], int)
+    if hinge.size:
+        ax = axes(model, tree)[np.asarray([tree.axis_index(b) for b in a[hinge]], int)]
+        rc = np.asarray([tree.rot_cols[b][0] for b in a[hinge]], int)
+        rows.append(rc)
+        cols.append(rc)
+        vals.append(jnp.einsum("ki,kij,kj->k", ax, blocks[hinge], ax))
+    if not rows:
+        return None
+    return np.concatenate(rows), np.concatenate(cols), jnp.concatenate(vals)
 
 
 def eliminated_multipliers(model, Q):
@@ -364,3 +564,47 @@ def eliminated_multipliers(model, Q):
         M[n, list(bodies)] = 1.0
     s = np.asarray([e[2] for e in tree.eliminated], float)
     return s[:, None] * (jnp.asarray(M, Q.dtype) @ F)
+
+
+def constraint_multipliers(model, P: Poses, Q, lam_balls):
+    """Multipliers (N) of the joints the hinges and sliders make identically true
+    (:attr:`Tree.constrained`, in that order, each joint's equations in its own order),
+    from the trimmed model's generalized forces ``Q`` (6 nb, N) at a solution at the poses
+    ``P`` and the eliminated ball joints' multipliers ``lam_balls`` (eliminated, 3).
+
+    Each such body is held by its own joints alone: the forces on it (``Q`` with the
+    reactions of the eliminated ball joints on it) are what those joints carry,
+    ``G^T lambda = Q_b - G_ball^T lambda_ball`` over its six coordinates, ``G`` the joints'
+    equations differentiated by its increments. A hinge's revolute joint takes its moment
+    about the hinge's axis-normal directions (the ball joint its force); a slider's joints
+    take all but the force along its axis."""
+    from ._equilibrium import compose
+
+    tree = tree_of(model)
+    nb = tree.nb
+    out = []
+    for b, ks in tree.axial:
+        balls = [(n, e[0]) for n, e in enumerate(tree.eliminated) if b in _ends(model, e[0])]
+
+        def g(x, b=b, ks=ks, balls=balls):
+            dq = jnp.zeros((nb, 6), x.dtype).at[b].set(x)
+            moved = compose(P, dq.reshape(-1))
+            gb = [model.joints[k].residual(model, moved) for _, k in balls]
+            gc = [model.joints[k].residual(model, moved) for k in ks]
+            return (jnp.concatenate(gb) if gb else jnp.zeros((0,), x.dtype)), jnp.concatenate(gc)
+
+        Gb, Gc = jax.jacfwd(g)(jnp.zeros(6, Q.dtype))
+        rhs = Q.reshape(nb, 6)[b]
+        if balls:
+            lb = jnp.concatenate([lam_balls[n] for n, _ in balls])
+            rhs = rhs - Gb.T @ lb
+        # Least squares (the body's free direction carries no force at a solution).
+        out.append(small_solve(Gc @ Gc.T, Gc @ rhs))
+    if not out:
+        return jnp.zeros((0,), Q.dtype)
+    return jnp.concatenate(out)
+
+
+def _ends(model, k: int) -> tuple:
+    j = model.joints[k]
+    return (j.i, j.j)
