@@ -6,7 +6,8 @@ multipliers, :func:`jaxsusp._equilibrium._residual_solve`), which stays in the c
 independent second method:
 
 - the unknowns counted per template (the five-link axle: 42 instead of 100), and which
-  bodies are hinges (the anti-roll bar halves) and sliders (the rack);
+  bodies are hinges (the anti-roll bar halves), sliders (the rack) and prismatic bodies (the
+  MacPherson's strut rods);
 - along any reduced motion, the joints that the hinges and sliders eliminate hold;
 - the reduced Jacobian in closed form (the trimmed model's assembled blocks, mapped, plus
   the forces times the positions' second derivatives) equals ``jax.jacfwd`` of the reduced
@@ -43,7 +44,7 @@ def test_unknowns_per_template():
             assert tree.parent[b] == R.ROOT
     assert counts == {
         "double_wishbone.toml": (88, 34),
-        "macpherson.toml": (92, 50),
+        "macpherson.toml": (92, 30),
         "multilink_front.toml": (100, 42),
     }
 
@@ -56,9 +57,18 @@ def test_hinges_and_sliders():
         assert tree.mode[model.rack] == "slider"
         assert [b for b, m in enumerate(tree.mode) if m == "hinge"] == arb
         assert all(tree.mode[w.carrier] == "free" for w in model.wheels)
-        # what they eliminate: the rack's inline + fixed orientation, the bars' revolutes
+        # the MacPherson's strut rods slide in the wheel carriers' tubes
+        rods = [b for b, n in enumerate(model.body_names) if n.endswith(".strut_rod")]
+        assert [b for b, m in enumerate(tree.mode) if m == "prismatic"] == rods
+        assert [tree.follows[b] for b in rods] == [
+            model.wheels[0].carrier,
+            model.wheels[1].carrier,
+        ][: len(rods)]
+        # what they eliminate: an inline + a fixed orientation joint for the rack and for each
+        # rod, a revolute for each bar
         kinds = sorted(type(model.joints[k]).__name__ for k in tree.constrained)
-        assert kinds == ["Inline"] + ["Orientation"] * (1 + len(arb))
+        n = 1 + len(rods)
+        assert kinds == ["Inline"] * n + ["Orientation"] * (n + len(arb))
 
 
 @pytest.mark.parametrize("name", SHIPPED + CHRONO)
@@ -75,11 +85,15 @@ def test_eliminated_constraints_hold_along_reduced_motions(name):
         return jnp.concatenate([j.residual(model, P) for j in joints]), P
 
     for k in range(3):
-        z = 0.2 * jax.random.normal(jax.random.PRNGKey(10 + k), (tree.nz,))
+        # every unknown at least 0.1 (m or rad) from the reference
+        u = jax.random.uniform(jax.random.PRNGKey(10 + k), (tree.nz,), minval=-1.0, maxval=1.0)
+        z = 0.2 * jnp.sign(u) * (0.5 + jnp.abs(u))
         g, P = residuals(z)
         assert float(jnp.max(jnp.abs(g))) < 1e-14
-        # and the motion is not trivial: the rack moved along its axis
-        assert float(jnp.linalg.norm(P.p[model.rack] - ref.p[model.rack])) > 1e-3
+        # and the motion is not trivial: the rack and the struts' rods slid
+        for b, _ in tree.axial:
+            if tree.mode[b] != "hinge":
+                assert float(jnp.linalg.norm(P.p[b] - ref.p[b])) > 1e-2
 
 
 @pytest.mark.parametrize("name", SHIPPED + CHRONO)

@@ -21,8 +21,9 @@ solver serves every load case): wheel height (``z_wc - z_0``; with a tyre, the p
 The solver works in reduced coordinates (:mod:`jaxsusp._reduced`): a body hung on a ball
 joint has only its rotation as unknown, its position follows from the joint, and the joint
 has no multipliers; a body that only turns about, or slides along, an axis fixed to the
-chassis (an anti-roll bar half, the rack) has one unknown and its joints none (the five-link
-axle: 42 unknowns instead of 100). Its residual
+chassis (an anti-roll bar half, the rack) or slides along an axis of the body it rides on
+(a MacPherson strut's rod) has one unknown and its joints none (the five-link axle: 42
+unknowns instead of 100). Its residual
 (:func:`_residual_reduced`) is the full one of the model without those joints, the
 generalized forces mapped by virtual work; its roots are the full system's, and the
 eliminated joints' multipliers are recovered after the solve (``State.lam`` is in the full

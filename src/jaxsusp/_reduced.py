@@ -4,9 +4,10 @@ A body joined to another by a ball joint is placed by that joint: its rotation i
 unknown, its position follows from the point it shares with its parent. So a ball joint
 costs three unknowns (the child's rotation) instead of nine (the child's translation and
 the joint's three multipliers, with three equations). A body that can only turn about an
-axis fixed to the chassis, or only slide along one, has one unknown. The five-link axle's
-four links per corner hang on the wheel carrier, and its rack slides in its housing: 42
-unknowns instead of 100 (double wishbone 34 instead of 88, MacPherson 50 instead of 92).
+axis fixed to the chassis, or only slide along one, or only slide along an axis of the
+body it rides on, has one unknown. The five-link axle's four links per corner hang on the
+wheel carrier, and its rack slides in its housing: 42 unknowns instead of 100 (double
+wishbone 34 instead of 88, MacPherson 30 instead of 92).
 
 **The tree.** Built from the topology (static data) once per model structure:
 
@@ -26,7 +27,14 @@ all other joints but these two:
 - a **slider**: a root other than a wheel carrier with an inline joint and a fixed
   orientation joint to the chassis (a rack in its housing). It does not turn and moves by
   ``a s`` along the inline joint's axis: one unknown ``s``, and the five equations of the
-  two joints hold identically.
+  two joints hold identically;
+- a **prismatic** body: a root other than a carrier or the rack, that nothing hangs on,
+  with an inline and a fixed orientation joint to a free root ``o`` (a MacPherson strut's
+  rod in the wheel carrier's tube). It turns with ``o`` (``theta = theta_o``) and sits at
+  ``p = p_o + R_o (lever + a s)``, ``lever`` its offset in ``o``'s frame at the reference
+  and ``a`` the inline axis (fixed to ``o``): one unknown ``s``. Its position's second
+  derivatives: ``_hess(F, p - p_o)`` on ``theta_o`` as for a chain entry, and ``a_w x F``
+  (``a_w = R_o a``) between ``theta_o`` and ``s``.
 
 Their joints carry no multipliers in the solve; :func:`constraint_multipliers` recovers
 them after it, as :func:`eliminated_multipliers` does the ball joints'.
@@ -92,12 +100,14 @@ class Tree:
     entries: tuple  # chain entries (c, a, s, key) of each hung body's position
     base: tuple  # per hung body c: ("root", body) or ("chassis", key); None for roots
     descendants: tuple  # per eliminated joint: the bodies of the child's subtree
-    # One-unknown bodies (module doc): per body "free", "hinge" or "slider"; the hinges' and
-    # sliders' (body, joints) with the joint whose axis they move along first.
+    # One-unknown bodies (module doc): per body "free", "hinge", "slider" or "prismatic"; their
+    # (body, joints) in `axial`, the joint whose axis they move along first.
     mode: tuple = ()
-    axial: tuple = ()  # ((body, (joint indices...)), ...): hinges, then sliders
+    axial: tuple = ()  # ((body, (joint indices...)), ...): hinges, sliders, prismatic bodies
     rot_cols: tuple = ()  # per body: the unknowns of its rotation (3, 1 or none)
-    trans_cols: tuple = ()  # per body: the unknowns of its translation (roots: 3 or 1)
+    trans_cols: tuple = ()  # per body: the unknowns of its translation (roots: 3 or 1;
+    # a prismatic body: its slide)
+    follows: tuple = ()  # per body: the body a prismatic body slides on, else None
 
     @property
     def n_roots(self) -> int:
@@ -263,6 +273,40 @@ def _tree(sig) -> Tree:
             sliders.append((b, ks))
             used.update(ks)
             mode[b] = "slider"
+
+    # A prismatic body: a root (not a carrier or the rack) that slides along an inline
+    # joint's axis on a free root, with a fixed orientation joint to it too (a MacPherson
+    # strut's rod in the tube of the wheel carrier), and that nothing hangs on.
+    def between(tag, b, o):
+        return [
+            k
+            for k, (t, i, j, _) in enumerate(joints)
+            if t == tag and k not in used and {i, j} == {b, o}
+        ]
+
+    leaned_on = {parent[c] for c in range(nb)} | {e[1] for e in entries}
+    leaned_on |= {bs[1] for bs in base if bs is not None and bs[0] == "root"}
+    follows: list = [None] * nb
+    prismatic = []
+    for b in range(nb):
+        if mode[b] != "free" or parent[b] != ROOT or b in carriers or b == rack:
+            continue
+        if b in leaned_on:
+            continue
+        for o in range(nb):
+            if o == b or mode[o] != "free" or parent[o] != ROOT or follows[o] is not None:
+                continue
+            if between("inline", b, o) and between("fixed", b, o):
+                ks = (between("inline", b, o)[0], between("fixed", b, o)[0])
+                prismatic.append((b, ks))
+                used.update(ks)
+                mode[b] = "prismatic"
+                follows[b] = o
+                break
+    for b, _ in prismatic:
+        parent[b] = follows[b]
+    roots = tuple(b for b in range(nb) if parent[b] == ROOT)
+
     rot_cols: list = [()] * nb
     n = 0
     for b in range(nb):
@@ -277,6 +321,9 @@ def _tree(sig) -> Tree:
         w = 1 if mode[b] == "slider" else 3
         trans_cols[b] = tuple(range(n, n + w))
         n += w
+    for b, _ in prismatic:
+        trans_cols[b] = (n,)
+        n += 1
 
     kept = tuple(k for k in range(len(joints)) if k not in used)
     return Tree(
@@ -289,9 +336,10 @@ def _tree(sig) -> Tree:
         tuple(base),
         descendants,
         tuple(mode),
-        tuple(hinges + sliders),
+        tuple(hinges + sliders + prismatic),
         tuple(rot_cols),
         tuple(trans_cols),
+        tuple(follows),
     )
 
 
@@ -344,6 +392,7 @@ def rotations(model, tree: Tree, z, ax=None):
     stacked = jnp.concatenate(parts)
     pos = {b: k for k, b in enumerate(tree.free)}
     pos.update({b: tree.n_free + k for k, b in enumerate(hinges)})
+    pos.update({b: pos[o] for b, o in enumerate(tree.follows) if o is not None})
     zero = tree.n_free + len(hinges)
     return stacked[np.asarray([pos.get(b, zero) for b in range(nb)], int)]
 
@@ -372,17 +421,24 @@ def poses(model, ref: Poses, z) -> Poses:
     R = jax.vmap(exp_so3)(theta) @ ref.R
     roots = np.asarray(tree.roots, int)
     p = ref.p.at[roots].add(_translations(model, tree, z, ax))
-    if not tree.entries:
-        return Poses(p=p, R=R)
-    c, a, s, _ = _entry_arrays(model, tree)
-    contrib = s[:, None] * _levers(model, tree, R)
-    hung = np.asarray([b for b in range(nb) if tree.base[b] is not None], int)
-    start = []
-    for b in hung:
-        kind, what = tree.base[b]
-        start.append(p[what] if kind == "root" else model.points[what])
-    sums = jnp.zeros((nb, 3), p.dtype).at[c].add(contrib)
-    return Poses(p=p.at[hung].set(jnp.stack(start) + sums[hung]), R=R)
+    if tree.entries:
+        c, a, s, _ = _entry_arrays(model, tree)
+        contrib = s[:, None] * _levers(model, tree, R)
+        hung = np.asarray([b for b in range(nb) if tree.base[b] is not None], int)
+        start = []
+        for b in hung:
+            kind, what = tree.base[b]
+            start.append(p[what] if kind == "root" else model.points[what])
+        sums = jnp.zeros((nb, 3), p.dtype).at[c].add(contrib)
+        p = p.at[hung].set(jnp.stack(start) + sums[hung])
+    for b, o in enumerate(tree.follows):
+        if o is not None:
+            # p_b = p_o + R_o (lever + a s): the lever in o's frame at the reference, the
+            # slide along the axis fixed to o (its design direction).
+            lever = ref.R[o].T @ (ref.p[b] - ref.p[o])
+            slide = ax[tree.axis_index(b)] * z[tree.trans_cols[b][0]]
+            p = p.at[b].set(p[o] + R[o] @ (lever + slide))
+    return Poses(p=p, R=R)
 
 
 def increments(model, ref: Poses, z):
@@ -409,11 +465,18 @@ def _hinge_pairs(tree: Tree) -> tuple:
     return tuple(k for k, (_, a) in enumerate(pairs) if tree.mode[a] == "hinge")
 
 
+def _prismatic(tree: Tree) -> tuple:
+    """The prismatic bodies and the bodies they slide on."""
+    return tuple((b, o) for b, o in enumerate(tree.follows) if o is not None)
+
+
 def _value_offsets(tree: Tree) -> tuple:
-    """Where :func:`tangent_values` keeps the axes and the hinge pairs' columns."""
+    """Where :func:`tangent_values` keeps the axes, the hinge pairs' columns and the
+    prismatic bodies' lever blocks and world axes."""
     pairs, _ = _pairs(tree)
     ax0 = 2 + 9 * len(pairs)
-    return ax0, ax0 + 3 * len(tree.axial)
+    hp0 = ax0 + 3 * len(tree.axial)
+    return ax0, hp0, hp0 + 3 * len(_hinge_pairs(tree))
 
 
 @functools.cache
@@ -427,8 +490,9 @@ def _column_map(tree: Tree, n: int) -> tuple:
     nb, nz = tree.nb, tree.nz
     nq = 6 * nb
     pairs, _ = _pairs(tree)
-    ax0, hp0 = _value_offsets(tree)
+    ax0, hp0, pr0 = _value_offsets(tree)
     hp = {k: m for m, k in enumerate(_hinge_pairs(tree))}
+    pr = {b: m for m, (b, _) in enumerate(_prismatic(tree))}
 
     def translation(b, slot):
         if tree.mode[b] == "slider":
@@ -440,7 +504,18 @@ def _column_map(tree: Tree, n: int) -> tuple:
         terms = []
         if a < nq:
             b, slot = divmod(a, 6)
-            if slot >= 3:
+            if tree.mode[b] == "prismatic":
+                # It turns with the body it slides on; its position moves with that body's
+                # translation and rotation (block -[p_b - p_o]x) and by its slide (axis).
+                o = tree.follows[b]
+                if slot >= 3:
+                    terms.append((tree.rot_cols[o][slot - 3], 1))
+                else:
+                    k0 = pr0 + 12 * pr[b]
+                    terms += translation(o, slot)
+                    terms += [(tree.rot_cols[o][j], k0 + 3 * slot + j) for j in range(3)]
+                    terms.append((tree.trans_cols[b][0], k0 + 9 + slot))
+            elif slot >= 3:
                 if tree.mode[b] == "free":
                     terms.append((tree.rot_cols[b][slot - 3], 1))
                 elif tree.mode[b] == "hinge":
@@ -494,6 +569,9 @@ def tangent_values(model, P: Poses):
             idx = np.asarray(hp, int)
             a_of = np.asarray([tree.axis_index(pairs[k][1]) for k in hp], int)
             parts.append(jnp.einsum("kij,kj->ki", blocks[idx], ax[a_of]).reshape(-1))
+        for b, o in _prismatic(tree):
+            parts.append((-skew(P.p[b] - P.p[o])).reshape(-1))
+            parts.append(P.R[o] @ ax[tree.axis_index(b)])
     return jnp.concatenate(parts)
 
 
@@ -525,12 +603,28 @@ def hessian_blocks(model, P: Poses, Q):
     angle; a slider does not turn). Returns (rows, cols, values) of the entries, ``None``
     without hung bodies."""
     tree = tree_of(model)
+    rows, cols, vals = [], [], []
+    prism = _prismatic(tree)
+    if prism:
+        # p_b = p_o + exp(theta_o) (lever + a s): _hess(F_b, p_b - p_o) on theta_o, and
+        # F_b . (e_j x a) = (a x F_b)_j between theta_o and the slide s.
+        ax = axes(model, tree)
+        Fq = Q.reshape(-1, 6)[:, :3]
+        for b, o in prism:
+            rc = np.asarray(tree.rot_cols[o], int)
+            sc = tree.trans_cols[b][0]
+            r, cc = np.broadcast_arrays(rc[:, None], rc[None, :])
+            rows += [r.ravel(), rc, np.full(3, sc)]
+            cols += [cc.ravel(), np.full(3, sc), rc]
+            cross = jnp.cross(P.R[o] @ ax[tree.axis_index(b)], Fq[b])
+            vals += [_hess(Fq[b][None], (P.p[b] - P.p[o])[None])[0].reshape(-1), cross, cross]
     if not tree.entries:
-        return None
+        if not rows:
+            return None
+        return np.concatenate(rows), np.concatenate(cols), jnp.concatenate(vals)
     c, a, s, _ = _entry_arrays(model, tree)
     F = Q.reshape(-1, 6)[c, :3]
     blocks = s[:, None, None] * _hess(F, _levers(model, tree, P.R))
-    rows, cols, vals = [], [], []
     free = np.asarray([k for k, b in enumerate(a) if tree.mode[b] == "free"], int)
     if free.size:
         rc = np.asarray([tree.rot_cols[b] for b in a[free]], int)
