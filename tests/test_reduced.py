@@ -133,3 +133,55 @@ def test_recovered_multipliers_balance_the_full_residual(name):
     assert float(jnp.max(jnp.abs(st.lam[elim]))) > 1e3
     # and the rack's housing and the bars' bearings carry loads (N, N*m) of their own
     assert float(jnp.max(jnp.abs(st.lam[E._constraint_index(model)]))) > 10.0
+
+
+def _axial_keys(model):
+    """The points that place the hinges, sliders and prismatic bodies: their reference
+    points, their joints' axis points, the bodies they slide on, their ball joints."""
+    tree = R.tree_of(model)
+    keys = set()
+    for b, ks in tree.axial:
+        keys.add(model.body_ref[b])
+        if tree.follows[b] is not None:
+            keys.add(model.body_ref[tree.follows[b]])
+        for k in ks:
+            axis = getattr(model.joints[k], "axis", None)
+            if isinstance(axis, tuple) and len(axis) == 2 and isinstance(axis[0], str):
+                keys.update(axis)
+        for k, c, _ in tree.eliminated:
+            if c == b:
+                keys.add(model.joints[k].key)
+    return sorted(keys)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_derivative_along_a_continuation_moves_the_one_unknown_bodies(name):
+    """A solve from a previous solution holds its poses as the reference (the derivative is
+    taken with them held), so the one-unknown bodies must be placed from the model's data:
+    moving the rack's reference point, a strut's axis or its carrier's reference point then
+    moves them as the joints do. The derivative of a second solve from a first one (as in a
+    sweep) equals central differences of the same two solves."""
+    model = load_named(name)
+    keys = _axial_keys(model)
+    loads = jaxsusp.Loads(contact_force=[[2000.0, 1500.0, 0.0], [0.0, -1000.0, 0.0]])
+
+    def f(d):
+        pts = {k: v + d[k] if k in d else v for k, v in model.points.items()}
+        m = eqx.tree_at(lambda m: m.points, model, pts)
+        st1 = jaxsusp.solve(m, (10.0, -5.0), 2.0, loads=loads)
+        st2 = jaxsusp.solve(m, (30.0, 5.0), 4.0, loads=loads, init=st1)
+        return st2.poses.p, st2.poses.R, jaxsusp.compliance_matrix(m, st2) * 1e6
+
+    rng = np.random.default_rng(3)
+    t = {k: jnp.asarray(rng.uniform(-1.0, 1.0, 3)) for k in keys}
+    zero = {k: jnp.zeros(3) for k in keys}
+    val, ad = jax.jit(lambda d, t: jax.jvp(f, (d,), (t,)))(zero, t)
+    h = 1e-6
+    ff = jax.jit(f)
+    plus = ff({k: h * v for k, v in t.items()})
+    minus = ff({k: -h * v for k, v in t.items()})
+    for v, a, p, m in zip(val, ad, plus, minus, strict=True):
+        fd = (p - m) / (2 * h)
+        # central differences resolve about 1e-6 of each output's own size here (the
+        # solves' tolerance over h); a body left behind by the joints is off by O(1)
+        np.testing.assert_allclose(a, fd, rtol=0, atol=1e-5 * max(1.0, float(jnp.abs(v).max())))

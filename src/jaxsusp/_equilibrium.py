@@ -321,7 +321,8 @@ def residual_released_reduced(model: Model, state: State, y):
     ``y = [0, lam_kept / K0]``)."""
     nz = reduced.tree_of(model).nz
     dq, vjp = jax.vjp(lambda z: reduced.increments(model, state.poses, z), y[:nz])
-    f = residual_released(reduced.trimmed(model), state, jnp.concatenate([dq, y[nz:]]))
+    at = eqx.tree_at(lambda s: s.poses, state, reduced.anchored(model, state.poses))
+    f = residual_released(reduced.trimmed(model), at, jnp.concatenate([dq, y[nz:]]))
     nq = dq.shape[0]
     (fz,) = vjp(f[:nq])
     return jnp.concatenate([fz, f[nq:]])
@@ -415,7 +416,7 @@ def _residual_reduced(y, args):
     model, ref, drivers, loads = args
     nz = reduced.tree_of(model).nz
     dq, vjp = jax.vjp(lambda z: reduced.increments(model, ref, z), y[:nz])
-    args = (reduced.trimmed(model), ref, drivers, loads)
+    args = (reduced.trimmed(model), reduced.anchored(model, ref), drivers, loads)
     f = _residual_solve(jnp.concatenate([dq, y[nz:]]), args)
     nq = dq.shape[0]
     (fz,) = vjp(f[:nq])

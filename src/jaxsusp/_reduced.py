@@ -378,16 +378,38 @@ def axes(model, tree: Tree):
     return jnp.stack([axis_of(model, model.joints[ks[0]].axis) for _, ks in tree.axial])
 
 
-def rotations(model, tree: Tree, z, ax=None):
-    """The rotation increments ``theta`` (nb, 3) at the motion unknowns ``z``: three
-    unknowns of a free body, ``a phi`` of a hinge, none of a slider."""
+def _angle_about(R, a):
+    """The angle of a rotation ``R = exp(a phi)`` about the unit axis ``a``."""
+    w = jnp.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    return jnp.arctan2(jnp.dot(a, w), (jnp.trace(R) - 1.0) / 2.0)
+
+
+def _hinges(tree: Tree) -> list:
+    return [b for b, _ in tree.axial if tree.mode[b] == "hinge"]
+
+
+def rotations(model, tree: Tree, z, ref: Poses, ax=None):
+    """The bodies' rotation increments ``theta`` (nb, 3) at the motion unknowns ``z`` such
+    that ``R = exp(theta) R0`` with ``R0`` the rotations of :func:`anchored` ``ref``: three
+    unknowns of a free body from its reference; of a hinge, ``a (phi_ref + phi)`` from the
+    design orientation (the identity), ``phi_ref`` its angle at the reference; a prismatic
+    body turns with the body it slides on; a slider does not turn.
+
+    A hinge's rotation is written from the design orientation with the axis of the model
+    (and its angle at the reference read about that axis), so that a change of the model
+    moves it as it moves the joint: about the new axis. From its reference rotation,
+    ``exp(a phi) R_ref``, it would turn about the new axis from an orientation that the new
+    model's revolute joint no longer allows, and the derivative of the equilibrium with
+    respect to the model, taken with the reference held, would be wrong."""
     nb = tree.nb
     parts = [z[: 3 * tree.n_free].reshape(-1, 3)]
-    hinges = [b for b, _ in tree.axial if tree.mode[b] == "hinge"]
+    hinges = _hinges(tree)
     if hinges:
         ax = axes(model, tree) if ax is None else ax
+        a = ax[: len(hinges)]
         phi = z[np.asarray([tree.rot_cols[b][0] for b in hinges], int)]
-        parts.append(ax[: len(hinges)] * phi[:, None])
+        phi0 = jax.vmap(_angle_about)(ref.R[np.asarray(hinges, int)], a)
+        parts.append(a * (phi0 + phi)[:, None])
     parts.append(jnp.zeros((1, 3), z.dtype))
     stacked = jnp.concatenate(parts)
     pos = {b: k for k, b in enumerate(tree.free)}
@@ -397,16 +419,32 @@ def rotations(model, tree: Tree, z, ax=None):
     return stacked[np.asarray([pos.get(b, zero) for b in range(nb)], int)]
 
 
-def _translations(model, tree: Tree, z, ax=None):
-    """The roots' translations (roots, 3) at ``z``: three unknowns, or ``a s`` of a slider."""
+def anchored(model, ref: Poses) -> Poses:
+    """``ref`` with the hinges' rotations at design (the identity): what the increments of
+    :func:`increments` are composed with (``R = exp(theta) R0``, :func:`rotations`)."""
+    tree = tree_of(model)
+    hinges = _hinges(tree)
+    if not hinges:
+        return ref
+    eye = jnp.broadcast_to(jnp.eye(3, dtype=ref.R.dtype), (len(hinges), 3, 3))
+    return Poses(p=ref.p, R=ref.R.at[np.asarray(hinges, int)].set(eye))
+
+
+def _translations(model, tree: Tree, z, ref: Poses, ax=None):
+    """The roots' positions (roots, 3) at ``z``: the reference moved by three unknowns, or a
+    slider's reference point (design) moved by ``a (s_ref + s)`` along its axis, ``s_ref``
+    its travel at the reference (written from the model's data, as :func:`rotations` writes
+    a hinge's rotation)."""
     out = []
     for b in tree.roots:
         cols = np.asarray(tree.trans_cols[b], int)
         if tree.mode[b] == "slider":
             ax = axes(model, tree) if ax is None else ax
-            out.append(ax[tree.axis_index(b)] * z[cols[0]])
+            a = ax[tree.axis_index(b)]
+            X = model.points[model.body_ref[b]]
+            out.append(X + a * (jnp.dot(a, ref.p[b] - X) + z[cols[0]]))
         else:
-            out.append(z[cols])
+            out.append(ref.p[b] + z[cols])
     return jnp.stack(out)
 
 
@@ -417,10 +455,10 @@ def poses(model, ref: Poses, z) -> Poses:
     tree = tree_of(model)
     nb = tree.nb
     ax = axes(model, tree)
-    theta = rotations(model, tree, z, ax)
-    R = jax.vmap(exp_so3)(theta) @ ref.R
+    theta = rotations(model, tree, z, ref, ax)
+    R = jax.vmap(exp_so3)(theta) @ anchored(model, ref).R
     roots = np.asarray(tree.roots, int)
-    p = ref.p.at[roots].add(_translations(model, tree, z, ax))
+    p = ref.p.at[roots].set(_translations(model, tree, z, ref, ax))
     if tree.entries:
         c, a, s, _ = _entry_arrays(model, tree)
         contrib = s[:, None] * _levers(model, tree, R)
@@ -433,20 +471,25 @@ def poses(model, ref: Poses, z) -> Poses:
         p = p.at[hung].set(jnp.stack(start) + sums[hung])
     for b, o in enumerate(tree.follows):
         if o is not None:
-            # p_b = p_o + R_o (lever + a s): the lever in o's frame at the reference, the
-            # slide along the axis fixed to o (its design direction).
-            lever = ref.R[o].T @ (ref.p[b] - ref.p[o])
-            slide = ax[tree.axis_index(b)] * z[tree.trans_cols[b][0]]
-            p = p.at[b].set(p[o] + R[o] @ (lever + slide))
+            # p_b = p_o + R_o (X_b - X_o + a (s_ref + s)): the design offset of the two
+            # reference points and the slide along the axis fixed to o (its design
+            # direction), s_ref the slide at the reference (from the model's data, as for
+            # a slider).
+            a = ax[tree.axis_index(b)]
+            d = model.points[model.body_ref[b]] - model.points[model.body_ref[o]]
+            s_ref = jnp.dot(a, ref.R[o].T @ (ref.p[b] - ref.p[o]) - d)
+            slide = a * (s_ref + z[tree.trans_cols[b][0]])
+            p = p.at[b].set(p[o] + R[o] @ (d + slide))
     return Poses(p=p, R=R)
 
 
 def increments(model, ref: Poses, z):
     """The full layout's body increments ``dq`` (6 per body: ``p - p_ref``, ``theta``) at
-    the reduced motion unknowns ``z``."""
+    the reduced motion unknowns ``z``, to be composed with :func:`anchored` ``ref`` (the
+    poses are ``compose(anchored(model, ref), dq)``)."""
     tree = tree_of(model)
     P = poses(model, ref, z)
-    theta = rotations(model, tree, z)
+    theta = rotations(model, tree, z, ref)
     return jnp.concatenate([P.p - ref.p, theta], axis=1).reshape(-1)
 
 
