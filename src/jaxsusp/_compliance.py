@@ -52,10 +52,8 @@ def dof_loads(model: Model, n: int):
             rows += tree.trans_cols[body] + tree.rot_cols[body]
             cols += list(range(6 * k, 6 * k + 6))
     w = jnp.ones(len(rows))
-    sliders = [b for b in (model.rack,) if tree.mode[b] == "slider"]
-    if sliders:
-        a = reduced.axes(model, tree)[tree.axis_index(model.rack)]
-        w = w.at[len(rows) - 3 :].set(a)
+    if tree.mode[model.rack] == "slider":  # the rack's three entries come last
+        w = w.at[-3:].set(reduced.axes(model, tree)[tree.axis_index(model.rack)])
     return jnp.zeros((n, 18)).at[np.asarray(rows), np.asarray(cols)].set(w)
 
 

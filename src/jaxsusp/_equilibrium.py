@@ -354,10 +354,7 @@ def _equation_index(model: Model):
     model's equations, in its order, and of each eliminated ball joint's three."""
     tree = reduced.tree_of(model)
     joints = model.joints
-    first, k = {}, 0
-    for n in _equation_order(joints):
-        first[n] = k
-        k += joints[n].size()
+    first = _first_equations(joints)
     kept_joints = [joints[n] for n in tree.kept]
     kept = [
         first[tree.kept[n]] + e
@@ -368,14 +365,20 @@ def _equation_index(model: Model):
     return np.asarray(kept, int), np.asarray(elim, int).reshape(-1, 3)
 
 
-def _constraint_index(model: Model):
-    """The full joint-equation indices (``State.lam``) of the joints the hinges and sliders
-    make identically true (:attr:`jaxsusp._reduced.Tree.constrained`), in that order."""
-    joints = model.joints
+def _first_equations(joints) -> dict:
+    """Per joint index, its first equation in the full order (``State.lam``)."""
     first, k = {}, 0
     for n in _equation_order(joints):
         first[n] = k
         k += joints[n].size()
+    return first
+
+
+def _constraint_index(model: Model):
+    """The full joint-equation indices (``State.lam``) of the joints the one-unknown bodies
+    make identically true (:attr:`jaxsusp._reduced.Tree.constrained`), in that order."""
+    joints = model.joints
+    first = _first_equations(joints)
     tree = reduced.tree_of(model)
     return np.asarray(
         [first[n] + e for n in tree.constrained for e in range(joints[n].size())], int

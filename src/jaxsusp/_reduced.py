@@ -21,23 +21,28 @@ Ball joints not used by the tree (a closed loop) stay joints with their multipli
 all other joints but these two:
 
 - a **hinge**: a body hung on the chassis by a ball joint with a revolute joint to the
-  chassis as well (an anti-roll bar half). Its rotation is ``theta = a phi`` about the
-  revolute axis ``a`` (fixed to the chassis, so the same in every pose it reaches): one
-  unknown ``phi``, and the revolute joint's two equations hold identically;
+  chassis as well (an anti-roll bar half). It turns about the revolute axis ``a`` (fixed
+  to the chassis, so the same in every pose it reaches): ``R = exp(a phi)`` from design,
+  one unknown ``phi``, and the revolute joint's two equations hold identically;
 - a **slider**: a root other than a wheel carrier with an inline joint and a fixed
-  orientation joint to the chassis (a rack in its housing). It does not turn and moves by
-  ``a s`` along the inline joint's axis: one unknown ``s``, and the five equations of the
-  two joints hold identically;
+  orientation joint to the chassis (a rack in its housing). It does not turn and sits at
+  ``X + a s``, its reference point moved along the inline joint's axis: one unknown ``s``,
+  and the five equations of the two joints hold identically;
 - a **prismatic** body: a root other than a carrier or the rack, that nothing hangs on,
   with an inline and a fixed orientation joint to a free root ``o`` (a MacPherson strut's
   rod in the wheel carrier's tube). It turns with ``o`` (``theta = theta_o``) and sits at
-  ``p = p_o + R_o (lever + a s)``, ``lever`` its offset in ``o``'s frame at the reference
-  and ``a`` the inline axis (fixed to ``o``): one unknown ``s``. Its position's second
+  ``p = p_o + R_o (X - X_o + a s)``, ``X - X_o`` the design offset of the two reference
+  points and ``a`` the inline axis (fixed to ``o``): one unknown ``s``. Its position's second
   derivatives: ``_hess(F, p - p_o)`` on ``theta_o`` as for a chain entry, and ``a_w x F``
   (``a_w = R_o a``) between ``theta_o`` and ``s``.
 
-Their joints carry no multipliers in the solve; :func:`constraint_multipliers` recovers
-them after it, as :func:`eliminated_multipliers` does the ball joints'.
+The solver's unknown is the increment of ``phi`` or ``s`` from the reference poses, but
+the pose is written from the model's data (design points and axes, the angle or travel at
+the reference read from those poses): a solve along a sweep holds its reference poses for
+the derivative, and the bodies must then follow a change of the model as their joints do
+(:func:`rotations`). Their joints carry no multipliers in the solve;
+:func:`constraint_multipliers` recovers them after it, as :func:`eliminated_multipliers`
+does the ball joints'.
 
 **Unknowns** (the solver's ``y``): the rotation increments ``theta`` (global axes, ``R =
 exp(theta) R_ref``) of the free bodies, three each, body by body (what the solver's local
@@ -139,7 +144,7 @@ class Tree:
         return list(self.trans_cols[b])
 
     def axis_index(self, b: int) -> int:
-        """Index of a hinge or slider among :attr:`axial` (its axis in :func:`axes`)."""
+        """Index of a one-unknown body among :attr:`axial` (its axis in :func:`axes`)."""
         return [a for a, _ in self.axial].index(b)
 
 
@@ -248,12 +253,16 @@ def _tree(sig) -> Tree:
     # One-unknown bodies: a hinge turns about a revolute joint's axis to the chassis, on a
     # ball joint to the chassis; a slider (a root, not a wheel carrier) moves along an
     # inline joint's axis to the chassis with a fixed orientation joint to it.
-    def to_chassis(tag, b):
+    def between(tag, b, o):
+        """The joints of kind `tag` not used yet that join bodies `b` and `o`."""
         return [
             k
             for k, (t, i, j, _) in enumerate(joints)
-            if t == tag and k not in used and {i, j} == {b, CHASSIS}
+            if t == tag and k not in used and {i, j} == {b, o}
         ]
+
+    def to_chassis(tag, b):
+        return between(tag, b, CHASSIS)
 
     mode = ["free"] * nb
     hinges, sliders = [], []
@@ -277,13 +286,6 @@ def _tree(sig) -> Tree:
     # A prismatic body: a root (not a carrier or the rack) that slides along an inline
     # joint's axis on a free root, with a fixed orientation joint to it too (a MacPherson
     # strut's rod in the tube of the wheel carrier), and that nothing hangs on.
-    def between(tag, b, o):
-        return [
-            k
-            for k, (t, i, j, _) in enumerate(joints)
-            if t == tag and k not in used and {i, j} == {b, o}
-        ]
-
     leaned_on = {parent[c] for c in range(nb)} | {e[1] for e in entries}
     leaned_on |= {bs[1] for bs in base if bs is not None and bs[0] == "root"}
     follows: list = [None] * nb
@@ -370,9 +372,10 @@ def _levers(model, tree: Tree, R):
 
 
 def axes(model, tree: Tree):
-    """World axes (len(axial), 3) of the hinges and sliders: the axis of the revolute or
-    inline joint each turns or slides along (fixed to the chassis, so the same at every
-    pose the body reaches)."""
+    """Design axes (len(axial), 3) of the one-unknown bodies: the axis of the revolute or
+    inline joint each turns or slides along. A hinge's and a slider's are fixed to the
+    chassis (world axes at every pose); a prismatic body's is fixed to the body it slides
+    on (world axis ``R_o a``)."""
     if not tree.axial:
         return jnp.zeros((0, 3))
     return jnp.stack([axis_of(model, model.joints[ks[0]].axis) for _, ks in tree.axial])
@@ -450,8 +453,8 @@ def _translations(model, tree: Tree, z, ref: Poses, ax=None):
 
 def poses(model, ref: Poses, z) -> Poses:
     """Poses at the motion unknowns ``z`` (``tree.nz``) from ``ref``: rotations
-    ``exp(theta) R_ref`` of every body, roots moved by their translations, hung bodies
-    placed by their chains."""
+    ``exp(theta) R0`` (:func:`rotations`), roots moved by their translations, hung bodies
+    placed by their chains, prismatic bodies on the bodies they slide on."""
     tree = tree_of(model)
     nb = tree.nb
     ax = axes(model, tree)
@@ -704,7 +707,7 @@ def eliminated_multipliers(model, Q):
 
 
 def constraint_multipliers(model, P: Poses, Q, lam_balls):
-    """Multipliers (N) of the joints the hinges and sliders make identically true
+    """Multipliers (N) of the joints the one-unknown bodies make identically true
     (:attr:`Tree.constrained`, in that order, each joint's equations in its own order),
     from the trimmed model's generalized forces ``Q`` (6 nb, N) at a solution at the poses
     ``P`` and the eliminated ball joints' multipliers ``lam_balls`` (eliminated, 3).
@@ -713,8 +716,8 @@ def constraint_multipliers(model, P: Poses, Q, lam_balls):
     reactions of the eliminated ball joints on it) are what those joints carry,
     ``G^T lambda = Q_b - G_ball^T lambda_ball`` over its six coordinates, ``G`` the joints'
     equations differentiated by its increments. A hinge's revolute joint takes its moment
-    about the hinge's axis-normal directions (the ball joint its force); a slider's joints
-    take all but the force along its axis."""
+    about the hinge's axis-normal directions (the ball joint its force); a slider's or a
+    prismatic body's joints take all but the force along its axis."""
     from ._equilibrium import compose
 
     tree = tree_of(model)
