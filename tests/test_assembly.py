@@ -101,7 +101,7 @@ def test_newton_factors_apply_the_solve_jacobian():
     # Zero increments: the exact Jacobian.
     factors = jax.jit(lambda y: newton._factors(f, y, args))
     x = local_solve(factors(y0), r)
-    J = jax.jacfwd(lambda z: f(z, args)[0])(y0)
+    J = jax.jit(jax.jacfwd(lambda z: f(z, args)[0]))(y0)
     np.testing.assert_allclose(x, jnp.linalg.solve(J, r), rtol=1e-10, atol=0)
     # Turned bodies: T^T J_local T.
     y = y0.at[:nz].add(0.05 * jax.random.normal(jax.random.PRNGKey(4), (nz,)))

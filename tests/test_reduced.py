@@ -126,7 +126,8 @@ def test_recovered_multipliers_balance_the_full_residual(name):
     loads = jaxsusp.Loads(contact_force=[[2500.0, 3000.0, 0.0], [1800.0, -2000.0, 0.0]])
     st = jaxsusp.solve(model, (25.0, -15.0), 4.0, loads=loads)
     y = E._initial_guess(model, st)  # the full layout, State.lam as the multipliers
-    f = E._residual_solve(y, (model, st.poses, st.drivers, st.loads))
+    # compiled (op by op, the full residual takes about a minute of dispatch)
+    f = eqx.filter_jit(E._residual_solve)(y, (model, st.poses, st.drivers, st.loads))
     assert float(jnp.max(jnp.abs(f))) < 1e-11
     # the ball joints carry kN here: the recovered multipliers are not trivially zero
     _, elim = E._equation_index(model)
@@ -154,14 +155,15 @@ def _axial_keys(model):
     return sorted(keys)
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_derivative_along_a_continuation_moves_the_one_unknown_bodies(name):
+def test_derivative_along_a_continuation_moves_the_one_unknown_bodies():
     """A solve from a previous solution holds its poses as the reference (the derivative is
     taken with them held), so the one-unknown bodies must be placed from the model's data:
     moving the rack's reference point, a strut's axis or its carrier's reference point then
     moves them as the joints do. The derivative of a second solve from a first one (as in a
-    sweep) equals central differences of the same two solves."""
-    model = load_named(name)
+    sweep) equals central differences of the same two solves. The MacPherson axle has all
+    three kinds (anti-roll bar hinges, the rack's slider, the struts' prismatic rods)."""
+    model = load_named("macpherson.toml")
+    assert {"hinge", "slider", "prismatic"} <= set(R.tree_of(model).mode)
     keys = _axial_keys(model)
     loads = jaxsusp.Loads(contact_force=[[2000.0, 1500.0, 0.0], [0.0, -1000.0, 0.0]])
 
@@ -175,11 +177,12 @@ def test_derivative_along_a_continuation_moves_the_one_unknown_bodies(name):
     rng = np.random.default_rng(3)
     t = {k: jnp.asarray(rng.uniform(-1.0, 1.0, 3)) for k in keys}
     zero = {k: jnp.zeros(3) for k in keys}
-    val, ad = jax.jit(lambda d, t: jax.jvp(f, (d,), (t,)))(zero, t)
+    # one compiled function for the derivative and the differences (its primal output)
+    jf = jax.jit(lambda d, t: jax.jvp(f, (d,), (t,)))
+    val, ad = jf(zero, t)
     h = 1e-6
-    ff = jax.jit(f)
-    plus = ff({k: h * v for k, v in t.items()})
-    minus = ff({k: -h * v for k, v in t.items()})
+    plus = jf({k: h * v for k, v in t.items()}, t)[0]
+    minus = jf({k: -h * v for k, v in t.items()}, t)[0]
     for v, a, p, m in zip(val, ad, plus, minus, strict=True):
         fd = (p - m) / (2 * h)
         # central differences resolve about 1e-6 of each output's own size here (the
