@@ -94,6 +94,7 @@ def child(a) -> int:
     import jax
 
     jax.config.update("jax_num_cpu_devices", a.child)
+    jax.config.update("jax_enable_x64", True)
 
     import numpy as np
 
@@ -302,6 +303,10 @@ def main(argv=None) -> int:
     if not config.is_file():
         return _error(f"{a.config}: no such file")
     # Check the config (parse, [optimize]) here, once, with a one-line message on error.
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
     import jaxsusp
     from jaxsusp._objective import load_problem
 

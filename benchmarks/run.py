@@ -47,10 +47,12 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.optimize  # noqa: E402
 
+jax.config.update("jax_enable_x64", True)  # jaxsusp computes in float64
+
 import jaxsusp  # noqa: E402
 from jaxsusp import _equilibrium as E  # noqa: E402
 from jaxsusp._compliance import _dof_rows, compliance_matrix  # noqa: E402
-from jaxsusp._loadcases import RAMP_STEPS, _sweep  # noqa: E402
+from jaxsusp._continuation import RAMP_STEPS, continuation  # noqa: E402
 from jaxsusp._objective import errors_as_nan  # noqa: E402
 from jaxsusp._sparse import n_colours  # noqa: E402
 
@@ -148,7 +150,7 @@ def bench_throughput(name, model, n_steps, batches, log, single=True) -> dict:
     out = {"steps": n_steps, "rows_per_sweep": n_steps + RAMP_STEPS + 4, "batches": {}}
 
     def one(pts):
-        res = _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+        res = continuation(with_points(model, pts), drivers, loads, base, MAX_STEPS)
         return res.values, res.C, res.converged, res.states.steps, res.states.chords
 
     pts0 = dict(model.points)
@@ -237,7 +239,7 @@ def bench_compliance(name, model, n_steps, log) -> dict:
     wt, drivers, loads, base = travel_case(n_steps)
 
     def sweep(pts):
-        return _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+        return continuation(with_points(model, pts), drivers, loads, base, MAX_STEPS)
 
     pts0 = dict(model.points)
     compiled, *_ = compile_fn(sweep, pts0)
@@ -274,7 +276,7 @@ def sweep_objective(model, drivers, loads, base):
 
     def J(delta):
         pts = {k: model.points[k] + delta[k] for k in model.points}
-        res = _sweep(with_points(model, pts), drivers, loads, base, MAX_STEPS)
+        res = continuation(with_points(model, pts), drivers, loads, base, MAX_STEPS)
         v = res.values
         terms = [v[s][k] for s in ("left", "right") for k in ("r_k_mm", "n_k_mm", "r_e_mm")]
         terms.append(v["left"]["toe_deg"] * 100.0)

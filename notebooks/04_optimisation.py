@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -32,11 +32,14 @@ import os
 import time
 from pathlib import Path
 
+import jax
 import matplotlib.pyplot as plt
 import numpy as np
 
-import jaxsusp
-from jaxsusp.optimize import summary_rows, table_text, variable_rows
+jax.config.update("jax_enable_x64", True)  # jaxsusp computes in float64
+
+import jaxsusp  # noqa: E402
+from jaxsusp.cli.optimize import summary_rows, table_text, variable_rows  # noqa: E402
 
 SMOKE = os.environ.get("JAXSUSP_SMOKE") == "1"  # quick run: 2 iterations, fewer steps
 ROOT = next(p for p in (Path.cwd(), *Path.cwd().parents) if (p / "configs").is_dir())

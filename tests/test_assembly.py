@@ -22,7 +22,7 @@ import jaxsusp
 from helpers import load_named
 from jaxsusp import _assembly as A
 from jaxsusp import _equilibrium as E
-from jaxsusp._loadcases import _design_state
+from jaxsusp._equilibrium import design_state
 from make_core_reference import SHIPPED
 
 # The Chrono files whose kinds the shipped configs lack: tabulated curves, a bushing axle, a
@@ -45,7 +45,7 @@ _model = load_named
 
 def _states(model):
     """(poses, y) pairs: random pose increments, multipliers and driver unknowns."""
-    st = _design_state(model)
+    st = design_state(model)
     nq = 6 * model.n_bodies
     out = []
     for k, scale in enumerate((0.0, 0.06)):

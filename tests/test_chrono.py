@@ -32,10 +32,11 @@ import pytest
 
 import jaxsusp
 from conftest import ROOT
-from jaxsusp import ChronoWarning, convert
+from jaxsusp import ChronoWarning
 from jaxsusp._chrono import read_json, strip_json
 from jaxsusp._equilibrium import diagnose
 from jaxsusp._model import Bushing, CoilSpring, Stop
+from jaxsusp.cli import convert
 
 DATA = ROOT / "data" / "chrono"
 CASE = jaxsusp.loadcase("t", "parallel_travel", -50.0, 50.0, 5)

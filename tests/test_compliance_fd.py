@@ -13,7 +13,8 @@ import pytest
 import jaxsusp
 from conftest import CONFIGS
 from helpers import wheel_displacement
-from jaxsusp._equilibrium import DEG, Drivers, Loads, _solve
+from jaxsusp._equilibrium import Drivers, Loads, _solve
+from jaxsusp._units import DEG
 
 CONFIG_NAMES = ["double_wishbone", "macpherson", "multilink_front"]
 H_FORCE = 1.0  # N

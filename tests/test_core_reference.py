@@ -38,13 +38,40 @@ from make_core_reference import CASES, CHRONO, SHIPPED
 REF = np.load(ROOT / "tests" / "data" / "core_reference.npz")
 RTOL = 1e-9
 ZERO = 1e-8  # user units (mm, deg, N, ...): below this along a whole sweep, a value is zero
+# The results of commit 022c60a, the last before the package was re-laid out (issue 16;
+# tests/make_layout_reference.py): a re-layout changes no result, to 1e-12.
+LAYOUT = np.load(ROOT / "tests" / "data" / "layout_reference.npz")
+LAYOUT_RTOL = 1e-12
 
 
 _model = load_named
 
 
+def _same_as_before_layout(key, res):
+    """Values and C equal to the stored results of the code before the re-layout, to 1e-12
+    of each quantity's largest magnitude along the sweep (values that are rounding noise in
+    both, below ``ZERO``, stay below it)."""
+    C_ref = LAYOUT[f"{key}/C"]
+    np.testing.assert_allclose(
+        np.asarray(res.C), C_ref, rtol=0, atol=LAYOUT_RTOL * np.max(np.abs(C_ref)), err_msg=key
+    )
+    n = 0
+    for group, vals in res.values.items():
+        for k, v in vals.items():
+            ref = LAYOUT[f"{key}/{group}/{k}"]
+            scale = np.max(np.abs(ref))
+            tol = LAYOUT_RTOL * scale if scale > ZERO else ZERO
+            np.testing.assert_allclose(
+                np.asarray(v), ref, rtol=0, atol=tol, err_msg=f"{key}: {group}.{k}"
+            )
+            n += 1
+    stored = [k for k in LAYOUT.files if k.startswith(key + "/") and not k.endswith("/C")]
+    assert n == len(stored), f"{key}: {len(stored)} stored values, {n} computed"
+
+
 def _compare(name, case, res):
     key = f"{name}/{case}"
+    _same_as_before_layout(key, res)
     C_ref = REF[f"{key}/C"]
     C = np.asarray(res.C)
     scale = np.max(np.abs(C_ref))
@@ -121,7 +148,10 @@ def test_macpherson_frame_change():
     model = _model(name)
     L = model.element("L.lca_rear")
     assert L.frame == "given" and L.x_ref == ("L.lca_rear", "L.lca_outer")
-    changes = {c: _max_change(name, c, jaxsusp.run(model, CASES[c])) for c in CASES}
+    runs = {c: jaxsusp.run(model, CASES[c]) for c in CASES}
+    for c, res in runs.items():
+        _same_as_before_layout(f"{name}/shipped-frame/{c}", res)
+    changes = {c: _max_change(name, c, res) for c, res in runs.items()}
     worst = max(max(v.values()) for v in changes.values())
     # Not equal (the frame did turn), and small (measured: C by 3e-3, r_e by 0.7 mm of 52 mm,
     # anti-lift under braking by 0.17 of 1.1 %). Not an axis swap: with local x up, the

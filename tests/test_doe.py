@@ -234,7 +234,7 @@ def _meta(config, problem, design, **kw):
 
 
 def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, one_device, tmp_path):
-    from jaxsusp.doe import run_study
+    from jaxsusp.cli.doe import run_study
 
     _, design, problem, ev = setup
     z = _doe.unit_samples("sobol", problem.n, N, 0)
@@ -293,7 +293,7 @@ def test_study_refuses_other_settings_and_foreign_folders(config, setup, tmp_pat
 
 def test_parquet_chunks_and_curves(config, setup, tmp_path):
     pytest.importorskip("pyarrow")  # in the test extra; skipped only outside it
-    from jaxsusp.doe import run_study
+    from jaxsusp.cli.doe import run_study
 
     _, design, problem, ev = setup
     meta = _meta(config, problem, design, format="parquet", curves=True)
@@ -318,7 +318,7 @@ def test_parquet_chunks_and_curves(config, setup, tmp_path):
 
 
 def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, capsys):
-    from jaxsusp import doe as cli
+    from jaxsusp.cli import doe as cli
 
     out = tmp_path / "cli"
     argv = [str(config), "--samples", str(N), "--batch", str(PER_DEVICE), "--out", str(out)]

@@ -11,7 +11,8 @@ import pytest
 import jaxsusp
 from conftest import CONFIGS
 from helpers import wheel_displacement
-from jaxsusp._kc import RAD2DEG, vehicle
+from jaxsusp._kc import vehicle
+from jaxsusp._units import RAD2DEG
 
 N, MID = 21, 10
 

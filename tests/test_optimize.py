@@ -273,7 +273,7 @@ def test_interrupted_and_resumed_run_ends_where_an_uninterrupted_one_does(setup,
 def test_cli_ctrl_c_writes_the_best_design_and_resume_finishes(
     problem_file, tmp_path, setup, monkeypatch, capsys
 ):
-    from jaxsusp import optimize as cli
+    from jaxsusp.cli import optimize as cli
 
     out = tmp_path / "out"
     argv = [str(problem_file), "--out", str(out)]

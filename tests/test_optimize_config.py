@@ -262,7 +262,7 @@ def test_shipped_default_config_has_an_optimize_section():
 def test_default_output_folders_never_overwrite(tmp_path, monkeypatch, capsys):
     """Without --out, a rerun writes to optimize/<name>-2, -3, ... and --resume continues the
     last one that holds results (the README's first command can be run again)."""
-    from jaxsusp.optimize import _default_out
+    from jaxsusp.cli.optimize import _default_out
 
     monkeypatch.chdir(tmp_path)
     base = Path("optimize") / "axle"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from jaxsusp import paper
+from jaxsusp.cli import paper
 
 FIGURES = [
     "fig04_neutral_points.png",

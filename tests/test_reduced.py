@@ -27,7 +27,7 @@ import jaxsusp
 from helpers import load_named
 from jaxsusp import _equilibrium as E
 from jaxsusp import _reduced as R
-from jaxsusp._loadcases import _design_state
+from jaxsusp._equilibrium import design_state
 from make_core_reference import SHIPPED
 from test_assembly import CHRONO, LOADS
 
@@ -99,7 +99,7 @@ def test_eliminated_constraints_hold_along_reduced_motions(name):
 @pytest.mark.parametrize("name", SHIPPED + CHRONO)
 def test_reduced_jacobian_equals_jacfwd(name):
     model = load_named(name)
-    st = _design_state(model)
+    st = design_state(model)
     lam = jax.random.normal(jax.random.PRNGKey(1), st.lam.shape) * 1e3
     st = eqx.tree_at(lambda s: (s.lam, s.loads), st, (lam, LOADS))
     y0 = E._initial_reduced(model, st)

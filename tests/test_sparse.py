@@ -16,7 +16,7 @@ import pytest
 import jaxsusp
 from jaxsusp import _equilibrium as E
 from jaxsusp._compliance import tangent
-from jaxsusp._loadcases import _design_state
+from jaxsusp._equilibrium import design_state
 from jaxsusp._sparse import colouring, residual_pattern, sparse_jacobian
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -36,7 +36,7 @@ def test_pattern_covers_jacobian_and_sparse_equals_dense(name):
     # Random points far from equilibrium (bump and rebound stops in contact on some
     # bodies), so every geometric-stiffness term is non-zero.
     # No equilibrium is needed: any state will do, with random multipliers.
-    st = _design_state(model)
+    st = design_state(model)
     lam = jax.random.normal(jax.random.PRNGKey(7), st.lam.shape) * 1e3
     st = eqx.tree_at(lambda s: (s.lam, s.loads), st, (lam, jaxsusp.Loads(contact_force=F)))
     args = (model, st.poses, st.drivers, st.loads)

@@ -241,7 +241,8 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
     valid, with their first and second derivatives, at zero pose increments (rotations by
     :func:`~jaxsusp._rotation.exp_so3_local`): what the Jacobian in the local coordinates at
     `ref` needs, with a smaller trace."""
-    from ._equilibrium import DEG, F0, K0, MM, loaded_radius
+    from ._equilibrium import F0, K0, loaded_radius
+    from ._units import DEG, MM
 
     expm = exp_so3_local if local else exp_so3
     jac_l = left_jacobian_local if local else left_jacobian

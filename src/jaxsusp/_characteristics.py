@@ -26,12 +26,11 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from ._compliance import compliance_matrix, mirrored
-from ._equilibrium import DEG, MM, State, loaded_radius
+from ._equilibrium import State, loaded_radius
 from ._kc import axle_kc, side_kc, toe_camber, vehicle
 from ._linalg import with_model_linalg
 from ._model import Model
-
-RAD2DEG = 180.0 / jnp.pi
+from ._units import DEG, MM, RAD2DEG
 
 SIDE_KEYS = (
     "toe_deg",
@@ -184,4 +183,50 @@ def characteristics(model: Model, state: State, C=None) -> dict:
     wcs = jnp.stack([state.poses.p[w.carrier] for w in model.wheels])
     out["axle"] = axle_kc(C, wcs, radii)
     out["axle"]["track_mm"] = (cps[1][1] - cps[0][1]) / MM
+    return out
+
+
+def reference_toe(model: Model, state):
+    """(2,) toe angles (rad) of both wheels at `state`: the reference of the steer angles."""
+    return jnp.stack([toe_camber(spin_axis(model, state, i))[0] for i in range(2)])
+
+
+def ackermann(model: Model, cv: dict, ref_toe) -> dict:
+    """Steer angles (+ = turning left, from the design toe) and the Ackermann error.
+
+    Ackermann error: inner-wheel steer angle minus the one that would make both wheels' axes
+    meet on the rear-axle line, ``cot d_i* = cot d_o - t / L`` for the outer angle ``d_o``
+    (``t``: wheel-centre track, ``L``: wheelbase); + when the inner wheel steers more.
+    """
+    L = vehicle(model)["wheelbase"]
+    d_left = -(cv["left"]["toe_deg"] / RAD2DEG - ref_toe[0])
+    d_right = cv["right"]["toe_deg"] / RAD2DEG - ref_toe[1]
+    t = cv["axle"]["track_mm"] * 1e-3
+    turn_left = d_left + d_right >= 0
+    d_out = jnp.where(turn_left, d_right, d_left)
+    d_in = jnp.where(turn_left, d_left, d_right)
+    tan_o = jnp.tan(d_out)
+    ideal = jnp.arctan(tan_o / (1.0 - t / L * jnp.abs(tan_o)))
+    sign = jnp.where(turn_left, 1.0, -1.0)
+    return {
+        "steer_angle_left_deg": d_left * RAD2DEG,
+        "steer_angle_right_deg": d_right * RAD2DEG,
+        "ackermann_error_deg": sign * (d_in - ideal) * RAD2DEG,
+    }
+
+
+def table_columns(values: dict) -> dict:
+    """Flat CSV columns (name -> (n,) array) of a sweep's values: both wheels
+    (``left_toe_deg``, ...), the rack (``rack_force_N``, ...) and the axle
+    (``axle_track_mm``, ...), each group in its key order, then any other keys sorted."""
+    import numpy as np
+
+    order = {"left": SIDE_KEYS, "right": SIDE_KEYS, "rack": RACK_KEYS, "axle": AXLE_KEYS}
+    out = {}
+    for group in ("left", "right", "rack", "axle"):
+        keys = [k for k in order[group] if k in values[group]]
+        keys += sorted(k for k in values[group] if k not in order[group])
+        for k in keys:
+            name = f"{group}_{k}" if group in ("left", "right", "axle") else k
+            out[name] = np.asarray(values[group][k])
     return out

@@ -64,6 +64,7 @@ CHRONO_STOP_CURVE = (
     (40.0e-3, 7500.0),
     (50.0e-3, 12500.0),
 )
+# Chrono's SI -> config units (the inverses of jaxsusp._units' factors).
 N_PER_M = 1e-3  # N/m -> N/mm
 NM_PER_RAD = 1e3 * math.pi / 180.0  # N*m/rad -> N*mm/deg
 

@@ -10,8 +10,6 @@ import math
 import tomllib
 from pathlib import Path
 
-DEG = math.pi / 180.0
-
 
 class ConfigError(ValueError):
     """A config that cannot be used; the message names the file and the key."""

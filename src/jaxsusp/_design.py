@@ -22,7 +22,7 @@ import numpy as np
 
 from ._config import ConfigError, Section
 from ._model import Bushing, CoilSpring, Model, Stop
-from .templates._builder import MM, RATE_R, RATE_T
+from ._units import MM, RATE_R, RATE_T
 
 AXES = ("x", "y", "z")
 
@@ -433,18 +433,16 @@ class Design:
 
     def write(self, x, path, header: str = ""):
         """Write the design at `x` as a loadable config (atomically; never over the input)."""
-        import os
         from pathlib import Path
 
+        from ._files import write_text
         from ._toml import dumps
 
         path = Path(path)
         if path.resolve() == Path(self.cfg.file).resolve():
             raise ConfigError(f"{path}: refusing to overwrite the input config")
         text = dumps(self.config_data(self.rounded(x)), header=header)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        write_text(path, text)
 
 
 def bushing_names(model: Model) -> list:

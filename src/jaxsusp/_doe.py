@@ -23,10 +23,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import json
 import math
-import os
 import re
 import warnings
 from pathlib import Path
@@ -37,6 +35,7 @@ import numpy as np
 
 from ._config import ConfigError, Section
 from ._equilibrium import RESOLVABLE_RATE
+from ._files import replacing, save_npz, sha256, write_json
 
 METHODS = ("sobol", "lhs", "random")
 FORMATS = ("csv", "parquet")
@@ -284,32 +283,6 @@ def _status(problem, out, i) -> str:
     return "ok"
 
 
-def _target_stats(t, v):
-    """(worst value, margin, met) of target `t` over its values `v` (steps x sides).
-
-    Margin: for a window, the least distance inside it (negative: outside by that much); for a
-    value with a tolerance, tolerance minus the largest deviation; for a plain value, minus the
-    largest deviation. The worst value is the one at that margin.
-    """
-    v = np.asarray(v, float).ravel()
-    if t.window is not None:
-        lo, hi = t.window
-        m = np.minimum(v - lo, hi - v)
-    else:
-        m = -np.abs(v - t.target)
-        if t.tolerance is not None:
-            m = m + t.tolerance
-    j = int(np.argmin(m))
-    margin = float(m[j])
-    if t.window is not None:
-        met = margin >= -1e-9 * (t.window[1] - t.window[0])
-    elif t.tolerance is not None:
-        met = margin >= 0.0
-    else:
-        met = None
-    return float(v[j]), margin, met
-
-
 def rows(problem, design, samples, out) -> list:
     """One dict per sample (see :func:`columns`) from evaluator outputs `out`."""
     labels = target_labels(problem)
@@ -325,7 +298,7 @@ def rows(problem, design, samples, out) -> list:
             case_ok = bool(np.all(conv[k, : problem.cases[k].n]))
             v = out["values"][n][i][np.asarray(problem.masks[n])]
             if case_ok and np.all(np.isfinite(v)):
-                worst, margin, met = _target_stats(t, v)
+                worst, margin, met = t.assess(v)
             else:
                 worst, margin, met = math.nan, math.nan, False
             n_met += met is True
@@ -360,21 +333,17 @@ def _fmt(v):
 
 def write_table(path: Path, cols: list, table: list, fmt: str):
     """Rows to `path` (CSV or Parquet), through a temporary file and a rename."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     if fmt == "parquet":
         pa, pq = _pyarrow()
         data = {c: [r[c] for r in table] for c in cols}
-        pq.write_table(pa.table(data), tmp)
+        with replacing(path, "wb", sync=True) as fh:
+            pq.write_table(pa.table(data), fh)
     else:
-        with open(tmp, "w", newline="") as fh:
+        with replacing(path, sync=True) as fh:
             w = csv.writer(fh)
             w.writerow(cols)
             for r in table:
                 w.writerow([_fmt(r[c]) for c in cols])
-            fh.flush()
-            os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def read_table(path: Path, fmt: str) -> list:
@@ -410,9 +379,7 @@ def _pyarrow():
 
 
 def _write_npz(path: Path, arrays: dict):
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+    save_npz(path, arrays)
 
 
 def _flat_curves(curves: dict) -> dict:
@@ -528,9 +495,7 @@ class Study:
 
 
 def _write_json(path: Path, data: dict):
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
+    write_json(path, data)
 
 
 def _check_same(f: Path, old: dict, new: dict):
@@ -560,7 +525,7 @@ def _check_same(f: Path, old: dict, new: dict):
 
 
 def study_meta(config_path, problem, design, settings: DoeSettings) -> dict:
-    digest = hashlib.sha256(Path(config_path).read_bytes()).hexdigest()
+    digest = sha256(config_path)
     return {
         "version": STUDY_VERSION,
         "config": str(config_path),

@@ -59,6 +59,7 @@ from jaxtyping import Array, Float, Int
 from . import _assembly as assembly
 from . import _reduced as reduced
 from . import _solver
+from ._inputs import Drivers, Loads
 from ._linalg import with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
@@ -79,6 +80,7 @@ from ._model import (
     rest_residuals,
     split_lines,
 )
+from ._precision import require_float64
 from ._rotation import exp_so3, left_jacobian
 from ._solver import (
     DampedNewton,
@@ -87,66 +89,11 @@ from ._solver import (
     local_solve,
     solution_factors,
 )
+from ._units import DEG, MM
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
 ATOL = 1e-12
-MM = 1e-3
-DEG = jnp.pi / 180.0
-
-
-class Loads(eqx.Module):
-    """Applied loads, per wheel in the global (Adams) frame; user units.
-
-    **Arguments:**
-
-    - `contact_force`: (2, 3) force at the contact patch (N), left row first. A dead load,
-      transferred to the wheel centre as the same force plus the moment of the lever
-      ``-R e_z`` (``R``: loaded radius at the operating point). Braking on the left wheel
-      is ``contact_force[0, 0] > 0`` (x points rearward).
-    - `center_force`: (2, 3) force at the wheel centre (N).
-    - `center_moment`: (2, 3) moment about the global axes at the wheel centre (N*mm).
-    - `rack_force`: force on the rack toward +y (N).
-    """
-
-    contact_force: Float[Array, "2 3"]
-    center_force: Float[Array, "2 3"]
-    center_moment: Float[Array, "2 3"]
-    rack_force: Float[Array, ""]
-
-    def __init__(self, contact_force=None, center_force=None, center_moment=None, rack_force=0.0):
-        z = jnp.zeros((2, 3))
-        self.contact_force = z if contact_force is None else jnp.asarray(contact_force, float)
-        self.center_force = z if center_force is None else jnp.asarray(center_force, float)
-        self.center_moment = z if center_moment is None else jnp.asarray(center_moment, float)
-        self.rack_force = jnp.asarray(rack_force, float)
-
-
-class Drivers(eqx.Module):
-    """Prescribed motions and forces (user units), all data, so one compiled solve fits all.
-
-    - ``wheel_travel`` (2,) mm, + bump: wheel-centre travel, or the tyre pad's when the wheel
-      has a tyre rate. Used where ``force_mode`` is 0.
-    - ``wheel_force`` (2,) N, upward at the wheel centre. Used where ``force_mode`` is 1 (the
-      wheel is then free vertically under this force).
-    - ``steer``: rack travel (mm, + toward +y) where ``steer_mode`` is 1, or the held
-      steering-wheel angle (deg) where it is 0.
-    """
-
-    wheel_travel: Float[Array, "2"]
-    steer: Float[Array, ""]
-    wheel_force: Float[Array, "2"]
-    force_mode: Float[Array, "2"]
-    steer_mode: Float[Array, ""]
-
-    def __init__(
-        self, wheel_travel=(0.0, 0.0), steer=0.0, *, wheel_force=None, steering_wheel=False
-    ):
-        self.wheel_travel = jnp.asarray(wheel_travel, float)
-        self.steer = jnp.asarray(steer, float)
-        self.force_mode = jnp.zeros(2) if wheel_force is None else jnp.ones(2)
-        self.wheel_force = jnp.zeros(2) if wheel_force is None else jnp.asarray(wheel_force, float)
-        self.steer_mode = jnp.asarray(0.0 if steering_wheel else 1.0)
 
 
 class State(eqx.Module):
@@ -650,6 +597,22 @@ def _root_jvp(primals, tangents, *, max_steps):
     return out, (dy, *none)
 
 
+def design_state(model: Model) -> State:
+    """The unsolved design configuration as a starting point (what ``init=None`` starts at)."""
+    return State(
+        poses=model.design_poses(),
+        lam=jnp.zeros(n_joint_eqs(model)),
+        vertical_force=jnp.zeros(2),
+        phi_sw=jnp.zeros(()),
+        drivers=Drivers(),
+        loads=Loads(),
+        result=optx.RESULTS.successful,
+        residual=jnp.zeros(()),
+        steps=jnp.zeros((), int),
+        chords=jnp.zeros((), int),
+    )
+
+
 def blank_factors(model: Model) -> Factors:
     """Placeholder factors of the solver's Jacobian (the carry of a scan before its first
     solve, which forms its own: ``_solve_factored(..., fresh=True)``)."""
@@ -698,6 +661,7 @@ def solve(
 
     **Returns:** a :class:`State`.
     """
+    require_float64()
     if loads is None:
         loads = Loads()
     by_rack = steering_wheel_angle is None

@@ -41,11 +41,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from ._equilibrium import MM
 from ._linalg import solve
 from ._rotation import skew
+from ._units import MM, RAD2DEG
 
-RAD2DEG = 180.0 / jnp.pi
 DEFAULT_VEHICLE = {
     "wheelbase": 2.765,  # m
     "cg_height": 0.55,  # m

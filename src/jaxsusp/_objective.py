@@ -26,8 +26,10 @@ import numpy as np
 
 from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
+from ._continuation import continuation
 from ._linalg import plain_model
-from ._loadcases import _parse_case, _sweep_cases, loadcases_from_config
+from ._loadcase_config import loadcases_from_config, parse_case
+from ._loadcases import stacked
 from ._model import Bushing, batch_deflection, extended
 
 EXPR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:([-+])\s*([A-Za-z_][A-Za-z0-9_]*))?\s*$")
@@ -61,6 +63,33 @@ class Target:
     def label(self) -> str:
         side = "" if self.sides == ("left", "right") else f" {self.sides[0]}"
         return f"{self.value}{side} @ {self.case}"
+
+    def assess(self, v) -> tuple:
+        """(worst value, margin, met) over the values `v` (any shape): the one rule the
+        optimiser's report and the DOE use.
+
+        Margin: for a window, the least distance inside it (negative: outside by that much,
+        met within 1e-9 of the window's width); for a value with a tolerance, tolerance minus
+        the largest deviation (met when >= 0); for a plain value, minus the largest deviation
+        (met is None: nothing to meet). The worst value is the one at that margin.
+        """
+        v = np.asarray(v, float).ravel()
+        if self.window is not None:
+            lo, hi = self.window
+            m = np.minimum(v - lo, hi - v)
+        else:
+            m = -np.abs(v - self.target)
+            if self.tolerance is not None:
+                m = m + self.tolerance
+        j = int(np.argmin(m))
+        margin = float(m[j])
+        if self.window is not None:
+            met = margin >= -1e-9 * (self.window[1] - self.window[0])
+        elif self.tolerance is not None:
+            met = margin >= 0.0
+        else:
+            met = None
+        return float(v[j]), margin, met
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,7 +271,7 @@ def optimisation_cases(sec: Section, cfg: Section) -> dict:
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise sec.error("loadcase", "expected [[optimize.loadcase]] tables")
     for n, data in enumerate(raw):
-        c = _parse_case(Section(data, f"[[optimize.loadcase]] #{n + 1}", sec.file))
+        c = parse_case(Section(data, f"[[optimize.loadcase]] #{n + 1}", sec.file))
         cases[c.name] = c
     return cases
 
@@ -297,13 +326,7 @@ class Problem:
                 used.append(t.case)
         self.cases = tuple(cases[n] for n in used)
         self.P = max(c.n for c in self.cases)
-        arrs = []
-        for c in self.cases:
-            d, lo, base = c.arrays()
-            idx = np.minimum(np.arange(self.P), c.n - 1)
-            d, lo = jax.tree_util.tree_map(lambda x, i=idx: x[i], (d, lo))
-            arrs.append((d, lo, base))
-        self.arrays = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *arrs)
+        self.arrays = stacked(self.cases, self.P)
         self.step_mask = np.zeros((len(self.cases), self.P), bool)
         for i, c in enumerate(self.cases):
             self.step_mask[i, : c.n] = True
@@ -377,7 +400,7 @@ class Problem:
 
     def sweeps(self, model):
         d, lo, base = self.arrays
-        return _sweep_cases(model, d, lo, base, 64)
+        return continuation(model, d, lo, base, 64)
 
     def objective(self, z, params, curves=False, plain_linalg=False):
         """Objective and its parts at `z` (see the module doc); with `curves`, ``aux["curves"]``
@@ -472,11 +495,11 @@ def assembly_failure(problem: Problem, aux) -> str | None:
 
 def load_problem(path, settings_override=None):
     """(config section, model, Design, Problem, Settings) from a config's ``[optimize]``."""
-    import hashlib
     from pathlib import Path
 
     from ._config import read_toml
     from ._design import Design, parse_variables
+    from ._files import sha256
     from ._optimize import parse_settings
     from .templates import load_config
 
@@ -504,7 +527,7 @@ def load_problem(path, settings_override=None):
         margin=settings.margin,
         weight=settings.constraint_weight,
     )
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    digest = sha256(path)
     problem.key = ("config", digest)
     return cfg, model, design, problem, settings
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import pickle
 import time
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 import optax
 
 from ._config import Section
+from ._files import replacing
 
 METHODS = ("lbfgs", "adam")
 SETTINGS_KEYS = (
@@ -102,18 +102,10 @@ def _np(tree):
 
 def targets_met(problem, aux) -> list:
     """Per target: True / False, or None for a value target without a tolerance."""
-    out = []
-    for t, v, m in zip(problem.targets, aux["values"], problem.masks):
-        v = np.asarray(v)[np.asarray(m)]
-        if t.window is not None:
-            lo, hi = t.window
-            tol = 1e-9 * (hi - lo)
-            out.append(bool(np.all((v >= lo - tol) & (v <= hi + tol))))
-        elif t.tolerance is not None:
-            out.append(bool(np.all(np.abs(v - t.target) <= t.tolerance)))
-        else:
-            out.append(None)
-    return out
+    return [
+        t.assess(np.asarray(v)[np.asarray(m)])[2]
+        for t, v, m in zip(problem.targets, aux["values"], problem.masks)
+    ]
 
 
 def projected_gradient(z, g):
@@ -312,11 +304,8 @@ class Optimizer:
 
 
 def save_checkpoint(state: dict, path: Path, digest: str):
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
+    with replacing(path, "wb", sync=True) as fh:
         pickle.dump({"version": 1, "digest": digest, "state": state}, fh)
-    os.replace(tmp, path)
 
 
 def load_checkpoint(path: Path, digest: str) -> dict:

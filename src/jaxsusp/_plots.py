@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._files import save_figure
+
 # (group, key, label with unit)
 PANELS = {
     "travel": (
@@ -78,7 +80,7 @@ def plot_case(values: dict, x, xlabel: str, title: str, path, kind: str):
     """A grid of panels (see :data:`PANELS`) for one load case, saved to `path`."""
     plt = _plt()
     fig = case_figure(values, x, xlabel, title, kind)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -144,7 +146,7 @@ def plot_eq10_15(e: dict, xlabel: str, title: str, path):
         ax.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -152,7 +154,7 @@ def plot_targets(problem, before: dict, after: dict, title: str, path):
     """:func:`targets_figure`, saved to `path`."""
     plt = _plt()
     fig = targets_figure(problem, before, after, title)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -255,7 +257,7 @@ def plot_doe(problem, design, table: list, title: str, out):
         axes[j // cols][j % cols].set_visible(False)
     fig.suptitle(f"{title}: {len(ok)} assembled, {len(table) - len(ok)} failed", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out / "margins.png", dpi=110)
+    save_figure(fig, out / "margins.png", dpi=110)
     plt.close(fig)
 
     xcols = [f"x:{v.name} [{v.unit}]" for v in design.variables]
@@ -275,5 +277,5 @@ def plot_doe(problem, design, table: list, title: str, out):
     fig.colorbar(im, ax=ax, label="rank correlation")
     ax.set_title(f"{title}\nrank correlation of each margin with each variable", fontsize=9)
     fig.tight_layout()
-    fig.savefig(out / "correlation.png", dpi=110)
+    save_figure(fig, out / "correlation.png", dpi=110)
     plt.close(fig)

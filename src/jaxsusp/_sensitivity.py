@@ -26,8 +26,9 @@ import numpy as np
 
 from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
+from ._continuation import continuation, run
 from ._design import AXES, Design, parse_variables
-from ._loadcases import LoadCase, _sweep, run
+from ._loadcases import LoadCase
 
 DEFAULT_VALUES = (
     "r_k_mm",
@@ -163,7 +164,7 @@ def _lookup(values: dict, side: str, key: str):
 
 def _outputs(design: Design, keys: tuple, side: str, x, arrays):
     drivers, loads, base = arrays
-    res = _sweep(design.apply(x), drivers, loads, base, 64)
+    res = continuation(design.apply(x), drivers, loads, base, 64)
     out = jnp.stack([_lookup(res.values, side, k) for k in keys])
     return out, (out, res.converged)
 

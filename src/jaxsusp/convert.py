@@ -1,80 +1,12 @@
 """``python -m jaxsusp.convert chrono FILE -o CONFIG.toml``: other tools' data -> jaxsusp TOML.
 
-``chrono``: a Project Chrono::Vehicle suspension JSON file (``DoubleWishbone``,
-``MacPhersonStrut`` or ``MultiLink``), optionally with ``--steering`` a ``RackPinion``
-steering file, and ``--loaded-radius`` (mm; Chrono's suspension files have no tyre). The
-config is checked by building the model before it is written; what the conversion drops and
-assumes is printed as one line and written at the top of the config as comments.
-
-Never overwrites an existing file unless ``--force``, and never the input. Exit code 2 with a
-one-line message for a file that cannot be read or converted.
+The command lives in :mod:`jaxsusp.cli.convert`; this module is what ``python -m jaxsusp.convert``
+runs (also ``python -m jaxsusp convert`` and the ``jaxsusp-convert`` script).
 """
 
-from __future__ import annotations
-
-import argparse
 import sys
-import textwrap
-from pathlib import Path
 
-from ._chrono import DEFAULT_LOADED_RADIUS_MM
-
-
-def _parser():
-    p = argparse.ArgumentParser(
-        prog="python -m jaxsusp.convert",
-        description="Convert suspension data of other tools into a jaxsusp TOML config.",
-    )
-    sub = p.add_subparsers(dest="source", required=True)
-    c = sub.add_parser("chrono", help="Project Chrono::Vehicle suspension JSON")
-    c.add_argument("file", help="Chrono suspension subsystem file (.json)")
-    c.add_argument("--steering", help="Chrono RackPinion steering file (.json)")
-    c.add_argument(
-        "--loaded-radius",
-        type=float,
-        help=f"wheel centre to ground at design, mm (default {DEFAULT_LOADED_RADIUS_MM:g})",
-    )
-    c.add_argument("-o", "--output", required=True, help="the TOML config to write")
-    c.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    return p
-
-
-def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
-    from ._chrono import chrono_config
-    from ._config import ConfigError, Section
-    from ._toml import dumps
-    from .templates import load_config
-
-    out = Path(args.output)
-    inputs = [Path(args.file)] + ([Path(args.steering)] if args.steering else [])
-    try:
-        if any(out.resolve() == f.resolve() for f in inputs):
-            raise ConfigError(f"{out}: is an input file; choose another output")
-        if out.exists() and not args.force:
-            raise ConfigError(f"{out}: exists; pass --force to overwrite it")
-        data, note = chrono_config(
-            args.file, steering=args.steering, loaded_radius=args.loaded_radius
-        )
-        load_config(Section(data, "", str(args.file)))
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    header = "\n".join(
-        [
-            f"jaxsusp config converted from {Path(args.file).name}"
-            + (f" and {Path(args.steering).name}" if args.steering else ""),
-            "Source data: Project Chrono::Vehicle (projectchrono.org), BSD-3-Clause licence.",
-            "Frame: ISO as in Chrono (converted on load); points in mm, z = 0 on the ground.",
-            "",
-            *textwrap.wrap(note, 96),
-        ]
-    )
-    out.write_text(dumps(data, header=header), encoding="utf-8")
-    print(note, file=sys.stderr)
-    print(f"wrote {out}")
-    return 0
-
+from jaxsusp.cli.convert import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -11,8 +11,9 @@ from pathlib import Path
 
 from .._chrono import chrono_config, warn_note
 from .._config import ConfigError, Section, read_toml
-from .._loadcases import loadcases_from_config
+from .._loadcase_config import loadcases_from_config
 from .._model import Model
+from .._precision import require_float64
 from . import double_wishbone, macpherson, multilink_5, multilink_trailing
 from ._builder import TemplateSpec, build_axle, distinct_check
 
@@ -59,6 +60,7 @@ def _hardpoints(sec: Section, spec: TemplateSpec, frame: str, side: str) -> dict
 
 def load_config(cfg: Section, mode: str | None = None) -> Model:
     """Build a model from a parsed config (see :func:`load`)."""
+    require_float64()
     file = cfg.file
     cfg.check_keys(TOP_LEVEL, required=("template", "hardpoints", "wheel", "spring", "steering"))
     template = cfg.string("template", choices=tuple(TEMPLATES))

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import jax.numpy as jnp
 import numpy as np
 
-from .._config import DEG, ConfigError, Section
+from .._config import ConfigError, Section
 from .._curves import Curve
 from .._model import (
     CHASSIS,
@@ -31,16 +31,14 @@ from .._model import (
     Wheel,
     least_aligned_axis,
 )
+from .._units import DEG, MM, RATE_R, RATE_T
 
-MM = 1e-3
-RATE_T = 1e3  # N/mm -> N/m
 # Default radial axes of a bushing (Bushing): local x up for an axis at least HORIZONTAL_FROM
 # deg from vertical, rearward within VERTICAL_WITHIN deg; a given reference direction must
 # be at least MIN_REFERENCE_ANGLE deg from the axis.
 HORIZONTAL_FROM = 55.0
 VERTICAL_WITHIN = 35.0
 MIN_REFERENCE_ANGLE = 10.0
-RATE_R = 1e-3 / DEG  # N*mm/deg -> N*m/rad
 
 
 @dataclass

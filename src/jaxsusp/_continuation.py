@@ -1,0 +1,350 @@
+"""The continuation kernel: operating points solved one after another from the design state.
+
+:func:`continuation` is the one kernel for one load case or many (a leading case axis on its
+inputs, same step count): a single ``lax.scan`` over all rows, so the solver is traced and
+compiled once whatever the number of cases. Each case runs
+
+- ramp 1 (rows 0..``RAMP_STEPS``): the design point, then the wheels held at their height
+  while the drivers and the case's constant base loads go linearly from design to the base
+  point; the jack forces there are the base wheel loads;
+- ramp 2 (3 rows): to the first step's loads (and, where a step's ``force_mode`` is 1, wheels
+  free under the base wheel load plus the step's relative ``wheel_force``);
+- its steps, each warm-started from the last converged point with the solver's factors
+  (the tangent predictor), and each with its compliance matrix from those same factors.
+
+After the scan, as one batch over every step row: the derivative of C, the multipliers of the
+eliminated joints, the characteristic values (:func:`jaxsusp.characteristics`) and the
+Ackermann output. Everything is jit-able, vmap-able over designs and differentiable end to end.
+
+:func:`run` solves a :class:`~jaxsusp.LoadCase` (optionally in fixed-size pieces, one
+compilation for every case), :func:`sweep` a list of wheel and rack travels.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from ._characteristics import ackermann, characteristics, reference_toe
+from ._compliance import compliance_from_factors
+from ._equilibrium import (
+    Drivers,
+    EquilibriumError,
+    Loads,
+    _solve_factored,
+    blank_factors,
+    complete_multipliers,
+    design_state,
+    diagnose,
+    failure_message,
+)
+from ._linalg import with_model_linalg
+from ._loadcases import LoadCase
+from ._model import Model
+from ._precision import require_float64
+
+RAMP_STEPS = 5  # continuation steps from design to the first point of a sweep
+
+
+class SweepResult(eqx.Module):
+    """Per-step results of a sweep (leading axis: step; for several load cases solved
+    together, a case axis before it).
+
+    - `values`: ``characteristics`` output (``left``, ``right``, ``rack``, ``axle``), each
+      leaf shaped ``(n,)``; ``axle`` also has the steer angles and the Ackermann error.
+    - `C`: ``(n, 18, 18)`` compliance matrices (SI).
+    - `states`: the :class:`State` of every step (batched).
+    """
+
+    values: dict
+    C: jax.Array
+    states: object
+
+    @property
+    def converged(self):
+        return self.states.result == optx.RESULTS.successful
+
+
+def _ramped(d, lo, base, f, ph, fb):
+    """A row's drivers and loads: ramp 1 scales drivers and base loads by `f` with the wheels
+    held; ramp 2 goes from the base loads to the step's by `f`, wheels under the base wheel
+    load `fb` plus the step's relative ``wheel_force``; the steps take them as they are."""
+    ramp1, ramp2 = ph == 0, ph == 1
+    scale = jnp.where(ramp1, f, 1.0)
+    d = eqx.tree_at(
+        lambda d: (d.wheel_travel, d.steer, d.force_mode, d.wheel_force),
+        d,
+        (
+            scale * d.wheel_travel,
+            scale * d.steer,
+            jnp.where(ramp1, 0.0, d.force_mode),
+            fb + jnp.where(ramp2, f, 1.0) * d.wheel_force,
+        ),
+    )
+    lo = jax.tree_util.tree_map(
+        lambda b, x: jnp.where(ramp1, f * b, jnp.where(ramp2, b + f * (x - b), x)),
+        base,
+        lo,
+    )
+    return d, lo
+
+
+def _no_grad(tree):
+    return jax.tree_util.tree_map(
+        lambda x: jax.lax.stop_gradient(x) if eqx.is_inexact_array(x) else x, tree
+    )
+
+
+def _step_outputs(model, st, factors, ph):
+    """C (from the solver's factors) on step rows (phase 2), zeros on ramp rows; not
+    differentiated here (:func:`_with_derivative` gives the sweep's C its derivative)."""
+    return jax.lax.cond(
+        ph == 2,
+        lambda st, f: compliance_from_factors(_no_grad(model), _no_grad(st), f),
+        lambda st, f: jnp.zeros((18, 18), st.lam.dtype),
+        st,
+        factors,
+    )
+
+
+@eqx.filter_custom_jvp
+def _with_derivative(C, model, states, factors):
+    """`C` of every step row (leading axis; computed inside the continuation, cache-sized
+    batches) with the derivative of :func:`compliance_from_factors` at those rows, taken
+    after the continuation as one batch. Inside the scan it was differentiated one row at
+    a time in the reverse pass: that derivative, a forward-mode derivative of the assembled
+    Jacobian, was about 60 % of a sweep's gradient time and of its compile time (double
+    wishbone, 41 steps)."""
+    del model, states, factors
+    return C
+
+
+@_with_derivative.def_jvp
+def _with_derivative_jvp(primals, tangents):
+    C, model, states, factors = primals
+    t_C, t_model, t_states, _ = tangents
+    rows = lambda m, s: jax.vmap(lambda st, f: compliance_from_factors(m, st, f))(s, factors)  # noqa: E731
+    _, dC = eqx.filter_jvp(rows, (model, states), (t_model, t_states))
+    if t_C is not None:  # (none: `C` is computed from inputs without derivatives)
+        dC = t_C if dC is None else dC + t_C
+    return C, dC
+
+
+def _row_values(model, states, C):
+    """The characteristic values of every row (leading axis), evaluated after the
+    continuation as one batch: inside the scan they would run one row at a time, each as
+    many small kernels (their cost, not their arithmetic, dominates a single sweep)."""
+    return jax.vmap(lambda st, c: characteristics(model, st, c))(states, C)
+
+
+def _ramp_rows(n):
+    r1 = jnp.linspace(0.0, 1.0, RAMP_STEPS + 1)
+    r2 = jnp.linspace(1.0 / 3.0, 1.0, 3)
+    frac = jnp.concatenate([r1, r2, jnp.ones(n)])
+    phase = jnp.concatenate([jnp.zeros(r1.shape[0], int), jnp.ones(3, int), jnp.full(n, 2)])
+    return frac, phase, r1.shape[0] + r2.shape[0]
+
+
+def _keep_converged(new, prev, st):
+    """`new` (the state and its factors) where `st` converged, else `prev`: the last
+    converged point and its factors are where the next step starts."""
+    ok = st.result == optx.RESULTS.successful
+    return jax.tree_util.tree_map(
+        lambda a, b: jnp.where(ok, a, b) if eqx.is_array(a) else a, new, prev
+    )
+
+
+def _is_array(x):
+    return eqx.is_array(x)
+
+
+@eqx.filter_jit
+@with_model_linalg
+def _kernel(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int):
+    """:func:`continuation`, compiled: one case (a step axis) or several (a case axis first)."""
+    if drivers.steer.ndim == 2:
+        return _cases(model, drivers, loads, base_loads, max_steps)
+    one = lambda x: x[None] if _is_array(x) else x  # noqa: E731
+    res = _cases(model, *jax.tree_util.tree_map(one, (drivers, loads, base_loads)), max_steps)
+    return jax.tree_util.tree_map(lambda x: x[0] if _is_array(x) else x, res)
+
+
+def _cases(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int):
+    """The continuation of inputs with a leading case axis ``(cases, steps, ...)``."""
+    nc, n = drivers.steer.shape
+    frac, phase, nr = _ramp_rows(n)
+    rows = nr + n
+
+    def pad(x):  # (nc, n, ...) -> (nc * rows, ...): the first step repeated through the ramps
+        x = jnp.concatenate([jnp.broadcast_to(x[:, :1], (nc, nr) + x.shape[2:]), x], axis=1)
+        return x.reshape((nc * rows,) + x.shape[2:])
+
+    xs = (
+        jnp.tile(frac, nc),
+        jnp.tile(phase, nc),
+        jnp.tile(jnp.arange(rows) == 0, nc),
+        jax.tree_util.tree_map(pad, (drivers, loads)),
+        jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x), rows, axis=0), base_loads),
+    )
+    start = design_state(model)
+    fac0 = blank_factors(model)  # each case's first row forms its own factors (``fresh``)
+
+    # The carry's factors are placeholders until a solve has converged (`have`): each case's
+    # first row forms its own (``fresh``), so the Jacobian is traced only inside the solver.
+    def body(carry, x):
+        prev, fb, fac, have = carry
+        f, ph, first, (d, lo), base = x
+        prev, fac = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(first, a, b) if eqx.is_array(a) else a,
+            (start, fac0),
+            (prev, fac),
+        )
+        fb = jnp.where(first, 0.0, fb)
+        have = have & ~first
+        d, lo = _ramped(d, lo, base, f, ph, fb)
+        st, st_fac = _solve_factored(model, d, lo, prev, fac, max_steps, False, ~have)
+        C = _step_outputs(model, st, st_fac, ph)
+        new, fac = _keep_converged((st, st_fac), (prev, fac), st)
+        have = have | st.converged
+        return (new, jnp.where(ph == 0, new.vertical_force, fb), fac, have), (st, st_fac, C)
+
+    _, out = jax.lax.scan(body, (start, jnp.zeros(2), fac0, jnp.array(False)), xs)
+    out = jax.tree_util.tree_map(
+        lambda x: x.reshape((nc, rows) + x.shape[1:]) if _is_array(x) else x, out
+    )
+    design_rows = jax.tree_util.tree_map(lambda x: x[:, 0] if _is_array(x) else x, out[0])
+    ref_toe = jax.vmap(lambda st: reference_toe(model, st))(design_rows)
+    # The step rows of every case as one batch (nc * n rows) for what follows the scan.
+    flat = lambda x: x[:, nr:].reshape((nc * n,) + x.shape[2:]) if _is_array(x) else x  # noqa: E731
+    states, facs, C = jax.tree_util.tree_map(flat, out)
+    C = _with_derivative(C, model, states, facs)
+    states = jax.vmap(lambda st: complete_multipliers(model, st))(states)
+    cv = _row_values(model, states, C)
+    cases = lambda x: x.reshape((nc, n) + x.shape[1:]) if _is_array(x) else x  # noqa: E731
+    cv, C, states = jax.tree_util.tree_map(cases, (cv, C, states))
+    cv["axle"].update(jax.vmap(lambda c, t: ackermann(model, c, t))(cv, ref_toe))
+    return SweepResult(values=cv, C=C, states=states)
+
+
+def continuation(
+    model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int = 64
+) -> SweepResult:
+    """Solve operating points by continuation from the design state; see the module doc.
+
+    **Arguments:**
+
+    - `drivers`, `loads`: per-step :class:`Drivers` and :class:`Loads` with a leading step
+      axis ``(steps, ...)``, as :meth:`LoadCase.arrays` gives them, or with a leading case axis
+      before it ``(cases, steps, ...)`` for several load cases solved together
+      (:func:`jaxsusp.stacked`).
+    - `base_loads`: the constant base :class:`Loads` (per case, with a case axis).
+    - `max_steps`: Newton steps per operating point.
+
+    **Returns:** a :class:`SweepResult` with the inputs' leading axes. Does not raise on a
+    point that does not converge (see :attr:`SweepResult.converged`; :func:`run` raises).
+    """
+    require_float64()
+    if jnp.ndim(drivers.steer) not in (1, 2):
+        raise ValueError(
+            "drivers need a leading step axis, or a case axis and a step axis; got steer of "
+            f"shape {jnp.shape(drivers.steer)}"
+        )
+    return _kernel(model, drivers, loads, base_loads, max_steps)
+
+
+def _check(model, res: SweepResult, name: str, n: int):
+    ok = np.asarray(res.converged)
+    if not bool(np.all(ok)):
+        k = int(np.argmin(ok))
+        st = jax.tree_util.tree_map(lambda x: x[k] if eqx.is_array(x) else x, res.states)
+        raise EquilibriumError(
+            f"{name}, step {k + 1} of {n}: " + failure_message(st) + "; " + diagnose(model, st)
+        )
+
+
+def _traced(x) -> bool:
+    return isinstance(x, jax.core.Tracer)
+
+
+def run(
+    model: Model,
+    case: LoadCase,
+    *,
+    max_steps: int = 64,
+    throw: bool = True,
+    chunk: int | None = None,
+    progress=None,
+) -> SweepResult:
+    """Solve a load case by continuation; see :class:`LoadCase`.
+
+    `throw`: raise :class:`EquilibriumError` naming the load case and the first failed step
+    (outside ``jit``/``vmap``; inside, check ``result.converged``).
+
+    `chunk`: solve in pieces of this many steps (outside ``jit``), each reached from design by
+    the ramp and then continued step by step, and call ``progress(done, total)`` after each.
+    Every piece has the same shape, so one compilation serves every load case of any length
+    (the last piece is padded by repeating its last step). The equilibrium of the elastic axle
+    does not depend on the path to it, so the result equals the unchunked one to the solver's
+    tolerance.
+    """
+    drivers, loads, base = case.arrays()
+    if chunk is None:
+        res = continuation(model, drivers, loads, base, max_steps)
+    else:
+        n = case.n
+        pieces = []
+        for a in range(0, n, chunk):
+            idx = np.minimum(np.arange(a, a + chunk), n - 1)
+            d, lo = jax.tree_util.tree_map(lambda x, i=idx: x[i], (drivers, loads))
+            pieces.append(continuation(model, d, lo, base, max_steps))
+            if progress is not None:
+                progress(min(a + chunk, n), n)
+        res = jax.tree_util.tree_map(
+            lambda *xs: jnp.concatenate(xs)[:n] if eqx.is_array(xs[0]) else xs[0], *pieces
+        )
+    if throw and not _traced(res.C):
+        _check(model, res, f"load case '{case.name}'", case.n)
+    return res
+
+
+def sweep(
+    model: Model,
+    wheel_travel,
+    rack_travel=None,
+    *,
+    loads: Loads | None = None,
+    max_steps: int = 64,
+    throw: bool = True,
+    name: str = "sweep",
+) -> SweepResult:
+    """Solve a sequence of operating points by continuation, the rack held.
+
+    **Arguments:**
+
+    - `wheel_travel`: ``(n, 2)`` left/right wheel travel per step (mm), or ``(n,)`` for
+      parallel travel.
+    - `rack_travel`: ``(n,)`` rack travel per step (mm); default 0.
+    - `loads`: a :class:`Loads` whose leaves have a leading step axis, or ``None``.
+    - `throw`: raise :class:`EquilibriumError` naming the first failed step.
+
+    **Returns:** a :class:`SweepResult`. For the standard load cases see :func:`run`.
+    """
+    wt = jnp.asarray(wheel_travel, float)
+    if wt.ndim == 1:
+        wt = jnp.stack([wt, wt], axis=1)
+    n = wt.shape[0]
+    rt = (
+        jnp.zeros(n)
+        if rack_travel is None
+        else jnp.broadcast_to(jnp.asarray(rack_travel, float), (n,))
+    )
+    if loads is None:
+        loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), Loads())
+    drivers = jax.vmap(lambda w, r: Drivers(w, r))(wt, rt)
+    res = continuation(model, drivers, loads, Loads(), max_steps)
+    if throw and not _traced(res.C):
+        _check(model, res, name, n)
+    return res

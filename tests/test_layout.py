@@ -1,0 +1,155 @@
+"""The package's layout (issue 16): no global JAX switch at import, float64 checked with a
+clear error, loading a model without the solver, the CLI wing and its entry points, and the
+sweep command not shadowing the function ``jaxsusp.sweep``.
+
+Each check that depends on what a fresh process has imported runs in a subprocess (a few
+seconds each; nothing is compiled)."""
+
+import importlib
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import jaxsusp
+from conftest import CONFIGS, ROOT
+
+SOLVER = (
+    "jaxsusp._equilibrium",
+    "jaxsusp._solver",
+    "jaxsusp._continuation",
+    "jaxsusp._compliance",
+    "jaxsusp._reduced",
+    "jaxsusp._assembly",
+    "jaxsusp._characteristics",
+    "optimistix",
+)
+
+
+def _python(code: str, *args) -> subprocess.CompletedProcess:
+    """`code` in a fresh Python (``sys.argv[1:]``: `args`), JAX in its default float32."""
+    env = dict(os.environ)
+    env.pop("JAX_ENABLE_X64", None)
+    return subprocess.run(
+        [sys.executable, "-c", code, *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=300,
+    )
+
+
+def test_import_changes_no_jax_setting_and_is_quick():
+    r = _python(
+        "import jax, sys, json\n"
+        "import jaxsusp\n"
+        "print(json.dumps([jax.config.jax_enable_x64, sorted(m for m in sys.modules"
+        " if m.startswith('jaxsusp'))]))"
+    )
+    assert r.returncode == 0, r.stderr
+    x64, mods = json.loads(r.stdout)
+    assert x64 is False
+    assert mods == ["jaxsusp"]  # the API is imported when first used
+
+
+def test_float64_off_is_a_clear_error():
+    r = _python(
+        "import sys, jaxsusp\n"
+        "for f in (lambda: jaxsusp.load(sys.argv[1]), lambda: jaxsusp.load_problem(sys.argv[2])):\n"
+        "    try:\n"
+        "        f()\n"
+        "    except jaxsusp.Float64Error as e:\n"
+        "        print('E', e)\n",
+        CONFIGS / "double_wishbone.toml",
+        CONFIGS / "multilink_front.toml",
+    )
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert len(lines) == 2, r.stdout
+    for line in lines:
+        assert line.startswith("E jaxsusp computes in float64")
+        assert 'jax.config.update("jax_enable_x64", True)' in line
+
+
+def test_solve_with_float64_off_is_a_clear_error():
+    # A model loaded with float64 on, then float64 switched off: the solve refuses.
+    r = _python(
+        "import sys, jax\n"
+        "jax.config.update('jax_enable_x64', True)\n"
+        "import jaxsusp\n"
+        "m = jaxsusp.load(sys.argv[1])\n"
+        "case = jaxsusp.default_loadcases()[0]\n"
+        "jax.config.update('jax_enable_x64', False)\n"
+        "for f in (lambda: jaxsusp.solve(m), lambda: jaxsusp.run(m, case)):\n"
+        "    try:\n"
+        "        f()\n"
+        "    except jaxsusp.Float64Error as e:\n"
+        "        print('E')\n",
+        CONFIGS / "double_wishbone.toml",
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["E", "E"]
+
+
+def test_load_does_not_import_the_solver():
+    r = _python(
+        "import jax, sys, json\n"
+        "jax.config.update('jax_enable_x64', True)\n"
+        "import jaxsusp\n"
+        "m = jaxsusp.load(sys.argv[1])\n"
+        "cases = jaxsusp.load_loadcases(sys.argv[1])\n"
+        "print(json.dumps(sorted(sys.modules)))",
+        CONFIGS / "multilink_front.toml",
+    )
+    assert r.returncode == 0, r.stderr
+    mods = set(json.loads(r.stdout))
+    assert "jaxsusp._model" in mods and "jaxsusp._loadcase_config" in mods
+    assert not mods & set(SOLVER), sorted(mods & set(SOLVER))
+
+
+def test_sweep_command_does_not_shadow_the_function():
+    fn = jaxsusp.sweep
+    module = importlib.import_module("jaxsusp.sweep")  # what python -m jaxsusp.sweep runs
+    assert callable(module.main)
+    assert jaxsusp.sweep is fn
+    assert fn.__module__ == "jaxsusp._continuation"
+    importlib.import_module("jaxsusp.cli.paper")  # which once imported the sweep command
+    assert jaxsusp.sweep is fn
+    # Other submodules are attributes as usual.
+    assert importlib.import_module("jaxsusp.cli") is jaxsusp.cli
+
+
+def test_every_api_name_resolves():
+    for name in jaxsusp.__all__:
+        assert getattr(jaxsusp, name) is not None, name
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        jaxsusp.nonexistent  # noqa: B018
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["-m", "jaxsusp", "--help"],
+        ["-m", "jaxsusp", "sweep", "--help"],
+        ["-m", "jaxsusp.sweep", "--help"],
+        ["-m", "jaxsusp.optimize", "--help"],
+    ],
+)
+def test_command_entry_points(argv):
+    r = subprocess.run(
+        [sys.executable, *argv], capture_output=True, text=True, cwd=ROOT, timeout=300
+    )
+    assert r.returncode == 0, r.stderr
+    assert "usage:" in r.stdout
+
+
+def test_command_dispatch_in_process(capsys):
+    from jaxsusp import cli
+
+    assert cli.main([]) == 2 and "sweep" in capsys.readouterr().out
+    assert cli.main(["nope"]) == 2 and "unknown command 'nope'" in capsys.readouterr().err
+    for name in cli.COMMANDS:
+        assert cli.command(name) is importlib.import_module(f"jaxsusp.cli.{name}").main
