@@ -27,3 +27,28 @@ def load_named(name):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return jaxsusp.load(ROOT / "data" / "chrono" / name)
+
+
+def run_cli(command: str, *args, cwd=None):
+    """A command (``jaxsusp.cli.<command>``) run in this process, as ``python -m jaxsusp
+    <command> args`` would run it: a ``CompletedProcess`` with its exit code, stdout and
+    stderr. In-process, the command reuses what this test process has compiled (one
+    subprocess smoke test per command checks the real entry point)."""
+    import contextlib
+    import io
+    import subprocess
+
+    from jaxsusp import cli
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.ExitStack() as stack:
+        if cwd is not None:
+            stack.enter_context(contextlib.chdir(cwd))
+        stack.enter_context(contextlib.redirect_stdout(out))
+        stack.enter_context(contextlib.redirect_stderr(err))
+        try:
+            code = cli.command(command)(argv)
+        except SystemExit as exc:  # argparse
+            code = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())

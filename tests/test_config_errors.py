@@ -1,13 +1,13 @@
 """Invalid configs give one clear message naming the file and the key; the CLI exits 2."""
 
-import os
 import subprocess
 import sys
 
 import pytest
 
 import jaxsusp
-from conftest import CACHE, CONFIGS, ROOT
+from conftest import CONFIGS, ROOT
+from helpers import run_cli
 
 DW = (CONFIGS / "double_wishbone.toml").read_text()
 
@@ -120,20 +120,17 @@ def test_missing_file_and_bad_toml(tmp_path):
 
 
 def _cli(*args):
-    env = dict(os.environ)
-    if CACHE:
-        env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
     return subprocess.run(
         [sys.executable, "-m", "jaxsusp.sweep", *map(str, args)],
         capture_output=True,
         text=True,
-        env=env,
         cwd=ROOT,
         timeout=900,
     )
 
 
 def test_cli_config_error_exit_code_2(tmp_path):
+    # The sweep command's subprocess smoke test: the real entry point, a bad config.
     path = variant(tmp_path, "rate = 95.0", "rate = -95.0")
     r = _cli(path)
     assert r.returncode == 2
@@ -150,7 +147,7 @@ def test_cli_axle_that_cannot_assemble(tmp_path):
     text = text.replace("uca_rear = [130.0, -430.0, 550.0]", "uca_rear = [130.0, -670.0, 520.0]")
     path = tmp_path / "short_arm.toml"
     path.write_text(text)
-    r = _cli(path, "--steps", "6", "--mode", "kinematic")
+    r = run_cli("sweep", path, "--steps", "6", "--mode", "kinematic")
     assert r.returncode == 2, r.stdout + r.stderr
     assert "Traceback" not in r.stderr
     err = r.stderr.strip()

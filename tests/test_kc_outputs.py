@@ -53,7 +53,7 @@ def test_travel_tangents(model, parallel):
     assert left["ride_rate_N_per_mm"] == left["wheel_rate_N_per_mm"]  # rigid tyre
     # Anti-lift from the wheel-centre path, anti-dive from the path of the point of the
     # carrier at the contact patch (side view).
-    veh = vehicle(model)
+    veh = {k: float(v) for k, v in vehicle(model).items()}
     k = veh["wheelbase"] / veh["cg_height"] * 100
     dx = _fd(v, "left", "wheel_center_x_mm", h)
     assert left["anti_lift_pct"] == pytest.approx(-dx * k * veh["drive_front"], rel=2e-3)
@@ -139,7 +139,7 @@ def test_ackermann_error_against_turn_centre(model):
     case = jaxsusp.loadcase("s", "steering", -30.0, 30.0, N, steering="rack")
     res = jaxsusp.run(model, case)
     ax = {k: np.asarray(v) for k, v in res.values["axle"].items()}
-    L = vehicle(model)["wheelbase"] * 1e3
+    L = float(vehicle(model)["wheelbase"]) * 1e3
     toe = {s: np.asarray(res.values[s]["toe_deg"]) for s in ("left", "right")}
     # Steer angles: + turning left (both wheels' heading rotates about +z).
     ref = jaxsusp.characteristics(model, jaxsusp.solve(model))
@@ -162,3 +162,23 @@ def test_ackermann_error_against_turn_centre(model):
         assert ax["ackermann_error_deg"][k] == pytest.approx(np.degrees(d_in - ideal), abs=1e-9)
     # A steering sweep turns both ways: the inner wheel swaps sides.
     assert ax["steer_angle_left_deg"][0] * ax["steer_angle_left_deg"][-1] < 0
+
+
+def test_the_output_registry_is_what_is_computed(model, parallel):
+    """Every value a sweep reports is in the output registry (jaxsusp._outputs), in its
+    group and order, and every registered output is reported: none is silently dropped
+    from the CSV columns, the plots or the target names. One solve reports all but the
+    sweep-only values."""
+    from jaxsusp import _outputs
+
+    for group, name in (("side", "left"), ("side", "right"), ("rack", "rack"), ("axle", "axle")):
+        assert tuple(parallel.values[name]) == _outputs.keys(group), name
+    one = jaxsusp.characteristics(model, jaxsusp.solve(model))
+    sweep_only = {o.key for o in _outputs.OUTPUTS if o.sweep_only}
+    assert tuple(one["axle"]) == tuple(k for k in _outputs.AXLE_KEYS if k not in sweep_only)
+    for kind in _outputs.PANEL_KINDS:
+        for group, key, label in _outputs.panels(kind):
+            assert key in parallel.values["left" if group == "side" else group], key
+            assert label.endswith("]") and _outputs.BY_KEY[key].group == group
+    for o in _outputs.OUTPUTS:
+        assert o.doc and o.label and o.unit, o.key

@@ -2,15 +2,13 @@
 
 import csv
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import jaxsusp
-from conftest import CACHE, CONFIGS, ROOT
+from conftest import CONFIGS, ROOT
+from helpers import run_cli
 
 DW = (CONFIGS / "double_wishbone.toml").read_text()
 
@@ -115,17 +113,7 @@ def test_duplicate_names(tmp_path):
 
 
 def _cli(*args, cwd=ROOT):
-    env = dict(os.environ)
-    if CACHE:
-        env.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
-    return subprocess.run(
-        [sys.executable, "-m", "jaxsusp.sweep", *map(str, args)],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=cwd,
-        timeout=900,
-    )
+    return run_cli("sweep", *args, cwd=cwd)
 
 
 def test_cli_unknown_loadcase(tmp_path):

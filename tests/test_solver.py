@@ -26,7 +26,6 @@ from jaxsusp._linalg import (
     factor_solve,
     lu_factor,
     lu_solve_transposed,
-    plain_jax,
     small_solve,
     solve,
 )
@@ -113,11 +112,10 @@ def test_factor_solve_matches_numpy_alone_and_batched(plain):
     rng = np.random.default_rng(5)
     A = rng.normal(size=(3, 12, 12))
     b = rng.normal(size=(3, 12, 2))
-    with plain_jax(plain):
-        fac = jax.vmap(factor)(jnp.asarray(A))
-        x = jax.vmap(factor_solve)(fac, jnp.asarray(b))
-        xt = jax.vmap(lambda f, r: factor_solve(f, r, transpose=True))(fac, jnp.asarray(b))
-        x0 = factor_solve(factor(jnp.asarray(A[0])), jnp.asarray(b[0]))
+    fac = jax.vmap(lambda a: factor(a, plain))(jnp.asarray(A))
+    x = jax.vmap(factor_solve)(fac, jnp.asarray(b))
+    xt = jax.vmap(lambda f, r: factor_solve(f, r, transpose=True))(fac, jnp.asarray(b))
+    x0 = factor_solve(factor(jnp.asarray(A[0]), plain), jnp.asarray(b[0]))
     np.testing.assert_allclose(np.asarray(x), np.linalg.solve(A, b), rtol=1e-11, atol=1e-12)
     At = np.swapaxes(A, 1, 2)
     np.testing.assert_allclose(np.asarray(xt), np.linalg.solve(At, b), rtol=1e-11, atol=1e-12)
@@ -132,8 +130,7 @@ def test_local_solve_transpose_is_the_transpose(plain):
     J = jnp.asarray(rng.normal(size=(n, n)) + 4 * np.eye(n))
     theta = jnp.asarray(rng.normal(size=(nb, 3)) * 0.3)
     T = jax.vmap(left_jacobian_inverse)(theta)
-    with plain_jax(plain):
-        lu, piv = factor(J)
+    lu, piv = factor(J, plain)
     f = Factors(lu, piv, T, plain)
     # The matrices of both solves, column by column.
     eye = jnp.eye(n)
@@ -209,8 +206,7 @@ def test_blank_factors_match_factor_in_either_mode():
     A = 2.0 * jnp.eye(4)
     x = jnp.arange(4.0)
     for plain in (True, False, True, False):
-        with plain_jax(plain):
-            _, piv = factor(A)
-            b = blank_factors(4, 1, A.dtype, True)
+        _, piv = factor(A, plain)
+        b = blank_factors(4, 1, A.dtype, True, plain)
         assert b.piv.dtype == piv.dtype and b.plain == plain
         np.testing.assert_array_equal(factor_solve((b.lu, b.piv), x, plain=plain), x)

@@ -25,13 +25,14 @@ __version__ = "0.1.0"
 # Public name -> the module that defines it.
 _API = {
     "batched": "._batch",
-    "SIDE_KEYS": "._characteristics",
+    "SIDE_KEYS": "._outputs",
     "characteristics": "._characteristics",
     "ChronoWarning": "._chrono",
     "compliance_matrix": "._compliance",
     "mirrored": "._compliance",
     "ConfigError": "._config",
     "Float64Error": "._precision",
+    "OUTPUTS": "._outputs",
     "Drivers": "._inputs",
     "EquilibriumError": "._equilibrium",
     "Loads": "._inputs",
@@ -64,7 +65,6 @@ _API = {
 
 if TYPE_CHECKING:
     from ._batch import batched as batched
-    from ._characteristics import SIDE_KEYS as SIDE_KEYS
     from ._characteristics import characteristics as characteristics
     from ._chrono import ChronoWarning as ChronoWarning
     from ._compliance import compliance_matrix as compliance_matrix
@@ -89,6 +89,8 @@ if TYPE_CHECKING:
     from ._objective import Problem as Problem
     from ._objective import load_problem as load_problem
     from ._optimize import Optimizer as Optimizer
+    from ._outputs import OUTPUTS as OUTPUTS
+    from ._outputs import SIDE_KEYS as SIDE_KEYS
     from ._plots import kc_figure as kc_figure
     from ._plots import targets_figure as targets_figure
     from ._precision import Float64Error as Float64Error

@@ -28,55 +28,9 @@ import jax.numpy as jnp
 from ._compliance import compliance_matrix, mirrored
 from ._equilibrium import State, loaded_radius
 from ._kc import axle_kc, side_kc, toe_camber, vehicle
-from ._linalg import with_model_linalg
 from ._model import Model
+from ._outputs import SIDE_KEYS
 from ._units import DEG, MM, RAD2DEG
-
-SIDE_KEYS = (
-    "toe_deg",
-    "camber_deg",
-    "caster_deg",
-    "kpi_deg",
-    "r_k_mm",
-    "n_k_mm",
-    "p_k_mm",
-    "kingpin_offset_mm",
-    "caster_offset_mm",
-    "i_steer_mm_per_deg",
-    "r_e_mm",
-    "n_e_mm",
-    "p_e_mm",
-    "c66_deg_per_kNm",
-    "wheel_center_x_mm",
-    "wheel_center_y_mm",
-    "wheel_center_z_mm",
-    "wheel_travel_mm",
-    "loaded_radius_mm",
-    "vertical_force_N",
-    "wheel_recession_mm",
-    "track_change_mm",
-    "bump_steer_deg_per_mm",
-    "bump_camber_deg_per_mm",
-    "wheel_rate_N_per_mm",
-    "ride_rate_N_per_mm",
-    "anti_dive_pct",
-    "anti_lift_pct",
-    "aligning_torque_steer_deg_per_kNm",
-    "lateral_force_steer_deg_per_kN",
-    "lateral_force_camber_deg_per_kN",
-    "braking_force_steer_deg_per_kN",
-    "braking_force_camber_deg_per_kN",
-)
-RACK_KEYS = ("rack_travel_mm", "rack_force_N", "steering_wheel_angle_deg", "torsion_bar_torque_Nm")
-AXLE_KEYS = (
-    "roll_center_height_mm",
-    "roll_center_y_mm",
-    "roll_rate_Nmm_per_deg",
-    "track_mm",
-    "steer_angle_left_deg",
-    "steer_angle_right_deg",
-    "ackermann_error_deg",
-)
 
 
 def steering_axis_values(C, R):
@@ -122,7 +76,6 @@ def spin_axis(model: Model, state: State, i: int):
 
 
 @eqx.filter_jit
-@with_model_linalg
 def characteristics(model: Model, state: State, C=None) -> dict:
     """All characteristic values at ``state``, per side and for the rack.
 
@@ -213,20 +166,3 @@ def ackermann(model: Model, cv: dict, ref_toe) -> dict:
         "steer_angle_right_deg": d_right * RAD2DEG,
         "ackermann_error_deg": sign * (d_in - ideal) * RAD2DEG,
     }
-
-
-def table_columns(values: dict) -> dict:
-    """Flat CSV columns (name -> (n,) array) of a sweep's values: both wheels
-    (``left_toe_deg``, ...), the rack (``rack_force_N``, ...) and the axle
-    (``axle_track_mm``, ...), each group in its key order, then any other keys sorted."""
-    import numpy as np
-
-    order = {"left": SIDE_KEYS, "right": SIDE_KEYS, "rack": RACK_KEYS, "axle": AXLE_KEYS}
-    out = {}
-    for group in ("left", "right", "rack", "axle"):
-        keys = [k for k in order[group] if k in values[group]]
-        keys += sorted(k for k in values[group] if k not in order[group])
-        for k in keys:
-            name = f"{group}_{k}" if group in ("left", "right", "axle") else k
-            out[name] = np.asarray(values[group][k])
-    return out

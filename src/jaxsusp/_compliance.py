@@ -20,7 +20,7 @@ from jaxtyping import Array, Float
 
 from . import _reduced as reduced
 from ._equilibrium import F0, State, local_jacobian
-from ._linalg import solve, with_model_linalg
+from ._linalg import solve
 from ._model import Model
 from ._reduced import tree_of
 from ._solver import Factors, local_solve
@@ -67,12 +67,11 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
 
 
 @eqx.filter_jit
-@with_model_linalg
 def compliance_matrix(model: Model, state: State) -> Float[Array, "18 18"]:
     """The compliance matrix (SI) at ``state``, in the paper's DOF order."""
     A = tangent(model, state)
     E = dof_loads(model, A.shape[0])
-    X = solve(A, E)
+    X = solve(A, E, model.plain)
     return -(E.T @ X) / F0
 
 
@@ -114,7 +113,7 @@ def compliance_from_factors(model: Model, state: State, factors: Factors):
     EX = E.T @ X
     X1, X2 = EX[:, :18], X[m:, :18]
     V1, V2 = EX[:, 18:], X[m:, 18:]
-    Z = X1 - V1 @ solve(V2, X2)
+    Z = X1 - V1 @ solve(V2, X2, model.plain)
     return -Z / F0
 
 

@@ -41,7 +41,6 @@ from ._equilibrium import (
     diagnose,
     failure_message,
 )
-from ._linalg import with_model_linalg
 from ._loadcases import LoadCase
 from ._model import Model
 from ._precision import require_float64
@@ -162,7 +161,6 @@ def _is_array(x):
 
 
 @eqx.filter_jit
-@with_model_linalg
 def _kernel(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int):
     """:func:`continuation`, compiled: one case (a step axis) or several (a case axis first)."""
     if drivers.steer.ndim == 2:

@@ -21,27 +21,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._config import ConfigError, Section
-from ._model import Bushing, CoilSpring, Model, Stop
-from ._units import MM, RATE_R, RATE_T
-
-AXES = ("x", "y", "z")
-
-# Rate paths: (table, key) -> (unit, SI factor). Bushing rates are handled separately.
-SCALAR_RATES = {
-    ("spring", "rate"): ("N/mm", RATE_T),
-    ("bump_stop", "rate"): ("N/mm", RATE_T),
-    ("rebound_stop", "rate"): ("N/mm", RATE_T),
-    ("steering", "torsion_bar_rate"): ("N*mm/deg", RATE_R),
-    ("steering", "hardy_disc_rate"): ("N*mm/deg", RATE_R),
-    ("arb", "rate"): ("N*mm/deg", RATE_R),
-    ("wheel", "tyre_vertical_rate"): ("N/mm", RATE_T),
-}
-CURVES = {
-    ("spring", "curve"): "spring force",
-    ("bump_stop", "curve"): "bump-stop force",
-    ("rebound_stop", "curve"): "rebound-stop force",
-    ("steering", "boost"): "EPS assist",
-}
+from ._model import Bushing, Model
+from ._parameters import (
+    AXES,
+    CURVE_BY_PATH,
+    RATE_BY_PATH,
+    BushingCurve,
+    BushingRate,
+)
+from ._units import MM
+from .templates._builder import derived
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,16 +231,16 @@ def _rate_path(v: Section, cfg: Section, model: Model, parts: list):
                 )
         unit = "N/mm" if parts[2] == "stiffness" else "N*mm/deg"
         return unit, float(b[parts[2]][ax]), ax
-    key = tuple(parts)
-    if key not in SCALAR_RATES:
-        known = ", ".join(".".join(k) for k in SCALAR_RATES)
+    rate = RATE_BY_PATH.get(path)
+    if rate is None:
+        known = ", ".join(RATE_BY_PATH)
         raise v.error(
             "rate", f"unknown rate {path!r}; expected bushings.NAME.stiffness.x|y|z, ... or {known}"
         )
     table = cfg.data.get(parts[0], {})
     if parts[1] not in table:
         raise v.error("rate", f"{path}: the config has no {parts[1]} in [{parts[0]}]")
-    return SCALAR_RATES[key][0], float(table[parts[1]]), 0
+    return rate.unit, float(table[parts[1]]), 0
 
 
 def _curve_path(v: Section, cfg: Section, parts: list):
@@ -261,7 +250,7 @@ def _curve_path(v: Section, cfg: Section, parts: list):
         if not isinstance(b, dict) or parts[2] not in b or not parts[2].startswith("curve_"):
             raise v.error("curve", f"no curve {path!r} in the config")
         return
-    if tuple(parts) not in CURVES or parts[1] not in cfg.data.get(parts[0], {}):
+    if path not in CURVE_BY_PATH or parts[1] not in cfg.data.get(parts[0], {}):
         raise v.error("curve", f"no curve {path!r} in the config")
 
 
@@ -274,24 +263,14 @@ def _set_point(model: Model, key: str, axis: int, value) -> Model:
     return eqx.tree_at(lambda m: m.points, model, pts)
 
 
-def _elem_index(model: Model, name: str) -> int:
-    for n, e in enumerate(model.elements):
-        if e.name == name:
-            return n
-    raise KeyError(name)
-
-
-def _replace_elem(model: Model, name: str, **fields) -> Model:
-    n = _elem_index(model, name)
-    e = model.elements[n]
-    for f, val in fields.items():
-        e = eqx.tree_at(lambda el, f=f: getattr(el, f), e, val, is_leaf=lambda x: x is None)
-    els = model.elements[:n] + (e,) + model.elements[n + 1 :]
-    return eqx.tree_at(lambda m: m.elements, model, els)
-
-
-def _scale_curve(c, s):
-    return c.scaled(s)
+def parameter(v: Variable):
+    """The registry entry (:mod:`jaxsusp._parameters`) a rate or curve variable acts through."""
+    parts = v.path.split(".")
+    if parts[0] == "bushings":
+        if v.kind == "rate":
+            return BushingRate(parts[1], parts[2], v.axis)
+        return BushingCurve(parts[1], parts[2])
+    return (RATE_BY_PATH if v.kind == "rate" else CURVE_BY_PATH)[v.path]
 
 
 class Design:
@@ -330,60 +309,15 @@ class Design:
                 mirror = -1.0 if (len(v.sides) == 2 and s == "R" and v.axis == 1) else 1.0
                 m = _set_point(m, f"{s}.{v.path}", v.axis, sign * mirror * x * MM)
             return m
-        parts = v.path.split(".")
-        if v.kind == "rate":
-            if parts[0] == "bushings":
-                field = "k" if parts[2] == "stiffness" else "kt"
-                si = RATE_T if field == "k" else RATE_R
-                for s in v.sides:
-                    e = m.element(f"{s}.{parts[1]}")
-                    m = _replace_elem(
-                        m, e.name, **{field: getattr(e, field).at[v.axis].set(x * si)}
-                    )
-                return m
-            si = SCALAR_RATES[tuple(parts)][1]
-            if parts[0] in ("spring", "bump_stop", "rebound_stop"):
-                for s in ("L", "R"):
-                    m = _replace_elem(m, f"{s}.{parts[0]}", rate=jnp.asarray(x * si))
-                return m
-            if parts[0] == "steering":
-                return eqx.tree_at(lambda mm: getattr(mm.steering, parts[1]), m, x * si)
-            if parts[0] == "arb":
-                return _replace_elem(m, "arb", rate=x * si)
-            if parts[0] == "wheel":
-                wheels = tuple(eqx.tree_at(lambda w: w.tyre_rate, w, x * si) for w in m.wheels)
-                return eqx.tree_at(lambda mm: mm.wheels, m, wheels)
-        # curve scale
-        if parts[0] == "bushings":
-            ax = ("x", "y", "z", "rx", "ry", "rz").index(parts[2][len("curve_") :])
-            for s in v.sides:
-                e = m.element(f"{s}.{parts[1]}")
-                curves = list(e.curves)
-                curves[ax] = _scale_curve(curves[ax], x)
-                m = _replace_elem(m, e.name, curves=tuple(curves))
-            return m
-        if parts[0] == "steering":
-            return eqx.tree_at(lambda mm: mm.steering.boost, m, _scale_curve(m.steering.boost, x))
-        for s in ("L", "R"):
-            e = m.element(f"{s}.{parts[0]}")
-            m = _replace_elem(m, e.name, curve=_scale_curve(e.curve, x))
-        return m
+        p = parameter(v)
+        if isinstance(p, (BushingRate, BushingCurve)):
+            return p.apply(m, x, v.sides)
+        return p.apply(m, x)
 
     def _refresh(self, m: Model) -> Model:
-        """Recompute what the loader derives from hardpoints."""
-        pts = dict(m.points)
-        if "rack_center" in pts:
-            pts["rack_center"] = 0.5 * (pts["L.tierod_inner"] + pts["R.tierod_inner"])
-        m = eqx.tree_at(lambda mm: mm.points, m, pts)
-        for e in m.elements:
-            if isinstance(e, (CoilSpring, Stop)):
-                L = jnp.linalg.norm(pts[e.key_i] - pts[e.key_j])
-                fields = {"L_design": L}
-                if isinstance(e, CoilSpring) and self.free_length and e.curve is None:
-                    free = float(self.cfg.data["spring"]["free_length"]) * MM
-                    fields["preload"] = e.rate * (free - L)
-                m = _replace_elem(m, e.name, **fields)
-        return m
+        """Recompute what the loader derives from hardpoints (the loader's own functions)."""
+        free = float(self.cfg.data["spring"]["free_length"]) if self.free_length else None
+        return derived(m, free)
 
     # -- writing a design back
 
@@ -393,7 +327,6 @@ class Design:
         x = [float(v) for v in np.asarray(x)]
         split = []
         for v, val in zip(self.variables, x):
-            parts = v.path.split(".")
             if v.kind == "hardpoint":
                 if len(v.sides) == 1:
                     split.append((v, val))
@@ -401,15 +334,8 @@ class Design:
                 data["hardpoints"][v.path][v.axis] = val
                 if v.path in data.get("hardpoints_right", {}):
                     data["hardpoints_right"][v.path][v.axis] = -val if v.axis == 1 else val
-            elif v.kind == "rate":
-                if parts[0] == "bushings":
-                    data["bushings"][parts[1]][parts[2]][v.axis] = val
-                else:
-                    data[parts[0]][parts[1]] = val
             else:
-                table = data["bushings"][parts[1]] if parts[0] == "bushings" else data[parts[0]]
-                key = parts[2] if parts[0] == "bushings" else parts[1]
-                table[key] = [[float(r[0]), float(r[1]) * val] for r in table[key]]
+                parameter(v).write(data, val)
         if split and "hardpoints_right" not in data:
             # The right corner becomes its own table: the mirror of the (updated) left one.
             data["hardpoints_right"] = {

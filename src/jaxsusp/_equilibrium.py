@@ -60,7 +60,6 @@ from . import _assembly as assembly
 from . import _reduced as reduced
 from . import _solver
 from ._inputs import Drivers, Loads
-from ._linalg import with_model_linalg
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
@@ -493,7 +492,6 @@ def _newton_jacobian(y, args):
 
 
 @eqx.filter_jit
-@with_model_linalg
 def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers=True, fresh=None):
     """The equilibrium from `init` (or design), and the factors of the solver's Jacobian at
     it in its local coordinates. `factors`: a previous solution's, for the first step (the
@@ -568,6 +566,7 @@ def _root(args, y0, factors, fresh, *, max_steps):
             tol_weights=tol_w,
             refuse=max_rate(model) > RESOLVABLE_RATE,
             local=True,
+            plain=model.plain,
         ),
         y0,
         args=args,
@@ -617,7 +616,9 @@ def blank_factors(model: Model) -> Factors:
     """Placeholder factors of the solver's Jacobian (the carry of a scan before its first
     solve, which forms its own: ``_solve_factored(..., fresh=True)``)."""
     dtype = jnp.result_type(float)
-    return _solver.blank_factors(n_unknowns(model), reduced.tree_of(model).n_free, dtype, True)
+    return _solver.blank_factors(
+        n_unknowns(model), reduced.tree_of(model).n_free, dtype, True, model.plain
+    )
 
 
 def _solve(model, drivers, loads, init, max_steps):

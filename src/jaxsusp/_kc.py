@@ -45,17 +45,16 @@ from ._linalg import solve
 from ._rotation import skew
 from ._units import MM, RAD2DEG
 
-DEFAULT_VEHICLE = {
-    "wheelbase": 2.765,  # m
-    "cg_height": 0.55,  # m
-    "brake_front": 0.7,  # front axle's share of the braking force
-    "drive_front": 1.0,  # front axle's share of the drive force (front-wheel drive)
-}
-
 
 def vehicle(model) -> dict:
-    """Vehicle data for anti-dive / anti-lift and Ackermann (SI), from the config."""
-    return {k: float(model.meta(k, v)) for k, v in DEFAULT_VEHICLE.items()}
+    """Vehicle data for anti-dive / anti-lift and Ackermann (SI; arrays: ``model.vehicle``)."""
+    v = model.vehicle
+    return {
+        "wheelbase": v.wheelbase,
+        "cg_height": v.cg_height,
+        "brake_front": v.brake_front,
+        "drive_front": v.drive_front,
+    }
 
 
 def toe_camber(s):

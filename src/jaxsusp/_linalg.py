@@ -7,32 +7,16 @@ every pool thread can end up waiting so, and the process hangs (seen with jax 0.
 cores and 2 or 4 devices). So the solver's factorisation (:func:`factor`) is one LAPACK LU
 per matrix in a loop, and its solves (:func:`factor_solve`) are forward and back substitution
 in plain JAX (``lax.fori_loop``): the solver's sweeps can be sharded over several CPU devices,
-one per core. Inside :func:`plain_jax` the factorisation too is Gaussian elimination with
-partial pivoting written in JAX (no custom call at all, and the same arithmetic whatever the
-device count), as are the larger systems of :func:`solve`; outside it those use the same
-mapped LU and substitution as the solver. Only tracing is affected.
+one per core. With ``plain=True`` (a model's ``linalg = "plain"``, passed by the callers) the
+factorisation too is Gaussian elimination with partial pivoting written in JAX (no custom call
+at all, and the same arithmetic whatever the device count), as are the larger systems of
+:func:`solve`; otherwise those use the same mapped LU and substitution as the solver.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
-
 import jax
 import jax.numpy as jnp
-
-_PLAIN = [False]
-
-
-@contextlib.contextmanager
-def plain_jax(on: bool = True):
-    """Trace the solves of this package as plain JAX loops (see the module doc)."""
-    old = _PLAIN[0]
-    _PLAIN[0] = bool(on)
-    try:
-        yield
-    finally:
-        _PLAIN[0] = old
 
 
 def lu_factor(A):
@@ -94,11 +78,6 @@ def lu_solve_transposed(lu, perm, b):
     return jnp.zeros_like(w).at[perm].set(w)
 
 
-def is_plain() -> bool:
-    """Whether the solves being traced now are plain JAX (:func:`plain_jax`)."""
-    return _PLAIN[0]
-
-
 def small_solve(A, b):
     """``A x = b`` for a small static size (`b`: (n,) or (n, m)): Gaussian elimination with
     partial pivoting unrolled over static indices (no loop, a few operations per entry)."""
@@ -120,18 +99,18 @@ def small_solve(A, b):
     return out[:, 0] if b.ndim == 1 else out
 
 
-def solve(A, b):
+def solve(A, b, plain: bool = False):
     """``A x = b`` (`b`: (n,) or (n, m)), differentiable in ``A`` and ``b``. Systems of up
     to 8 unknowns (e.g. the compliance matrix's 3 x 3 driver block) are solved by
     :func:`small_solve`; larger ones from :func:`factor`'s LU (LAPACK, one matrix at a time
     under ``vmap``) by :func:`factor_solve`'s substitution, with the derivative of the solve
     (``jax.lax.custom_linear_solve``, as ``jnp.linalg.solve`` does it) from the same
     factors. So no batched LAPACK call splits over the thread pool (module doc), and a
-    batch of these solves can be split over several CPU devices. Inside :func:`plain_jax`:
-    elimination in plain JAX, differentiated through."""
+    batch of these solves can be split over several CPU devices. With `plain`: elimination
+    in plain JAX, differentiated through."""
     if A.shape[-1] <= 8:
         return small_solve(A, b)
-    if _PLAIN[0]:
+    if plain:
         return lu_solve(*lu_factor(A), b)
     factors = factor(A)
     return jax.lax.custom_linear_solve(
@@ -162,12 +141,12 @@ def _lapack_lu_vmap(axis_size, in_batched, A):
     return jax.lax.map(_lapack_lu, A), (True, True)
 
 
-def factor(A):
+def factor(A, plain: bool = False):
     """LU factors ``(LU, perm)`` of ``A`` for :func:`factor_solve` (LAPACK, one matrix at a
-    time under ``vmap``, its pivots as a permutation; or plain JAX inside :func:`plain_jax`).
+    time under ``vmap``, its pivots as a permutation; or plain JAX with `plain`).
     Not differentiable (the factors are the solver's; their users stop gradients)."""
     A = jax.lax.stop_gradient(A)
-    if _PLAIN[0]:
+    if plain:
         return lu_factor(A)
     return _lapack_lu(A)
 
@@ -181,23 +160,9 @@ def factor_solve(factors, b, transpose: bool = False, plain: bool | None = None)
     return (lu_solve_transposed if transpose else lu_solve)(*factors, b)
 
 
-def with_model_linalg(fn):
-    """Trace `fn(model, ...)` with the solves its model asks for: ``model.meta("linalg")`` is
-    ``"plain"`` for :func:`plain_jax`. The model's static data is part of every jit cache key,
-    so the nested jit-compiled functions of a sweep are traced again, not reused, when it
-    changes (a module flag alone would not be)."""
-
-    @functools.wraps(fn)
-    def wrapper(model, *args, **kwargs):
-        with plain_jax(model.meta("linalg", "lapack") == "plain"):
-            return fn(model, *args, **kwargs)
-
-    return wrapper
-
-
 def plain_model(model):
-    """`model` marked to trace its solves as plain JAX (see :func:`with_model_linalg`)."""
+    """`model` with its solves in plain JAX (``linalg = "plain"``, static data: a model of
+    either mode compiles separately)."""
     import dataclasses
 
-    info = tuple(kv for kv in model.info if kv[0] != "linalg") + (("linalg", "plain"),)
-    return dataclasses.replace(model, info=info)
+    return dataclasses.replace(model, linalg="plain")

@@ -359,10 +359,44 @@ class Wheel(eqx.Module):
         return s_left if self.side == "left" else s_left * jnp.array([1.0, -1.0, 1.0])
 
 
+# ``[vehicle]`` defaults (SI): what anti-dive / anti-lift and the Ackermann error need.
+DEFAULT_VEHICLE = {
+    "wheelbase": 2.765,  # m
+    "cg_height": 0.55,  # m
+    "brake_front": 0.7,  # front axle's share of the braking force
+    "drive_front": 1.0,  # front axle's share of the drive force (front-wheel drive)
+}
+
+
+class Vehicle(eqx.Module):
+    """The vehicle around the axle (``[vehicle]``; SI): data, so differentiable and shared by
+    one compilation whatever the values."""
+
+    wheelbase: Float[Array, ""]
+    cg_height: Float[Array, ""]
+    brake_front: Float[Array, ""]
+    drive_front: Float[Array, ""]
+
+    def __init__(self, wheelbase=None, cg_height=None, brake_front=None, drive_front=None):
+        d = DEFAULT_VEHICLE
+        self.wheelbase = jnp.asarray(d["wheelbase"] if wheelbase is None else wheelbase, float)
+        self.cg_height = jnp.asarray(d["cg_height"] if cg_height is None else cg_height, float)
+        self.brake_front = jnp.asarray(
+            d["brake_front"] if brake_front is None else brake_front, float
+        )
+        self.drive_front = jnp.asarray(
+            d["drive_front"] if drive_front is None else drive_front, float
+        )
+
+
 class Model(eqx.Module):
     """A whole axle: left corner, right corner, one rack, optional anti-roll bar.
 
     Built by :func:`jaxsusp.load` from a config, or directly for custom topologies.
+
+    Static data (part of every compilation's key) is only what changes the structure or the
+    formulas: the names, the template, the mode and the linear-algebra mode `linalg`
+    (``"lapack"``, or ``"plain"`` for solves written in plain JAX, :mod:`jaxsusp._linalg`).
     """
 
     points: dict  # str -> Float[Array, "3"] (m, design, global)
@@ -373,6 +407,13 @@ class Model(eqx.Module):
     steering: Steering
     wheels: tuple  # (Wheel left, Wheel right)
     info: tuple = eqx.field(static=True, default=())  # ((key, value), ...), hashable
+    vehicle: Vehicle = eqx.field(default_factory=Vehicle)
+    linalg: str = eqx.field(static=True, default="lapack")
+
+    @property
+    def plain(self) -> bool:
+        """Whether the solves are traced as plain JAX (``linalg == "plain"``)."""
+        return self.linalg == "plain"
 
     def meta(self, key, default=None):
         return dict(self.info).get(key, default)

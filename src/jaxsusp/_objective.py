@@ -24,25 +24,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
 from ._continuation import continuation
 from ._linalg import plain_model
 from ._loadcase_config import loadcases_from_config, parse_case
 from ._loadcases import stacked
 from ._model import Bushing, batch_deflection, extended
+from ._outputs import AXLE_KEYS, BY_KEY, RACK_KEYS, SIDE_KEYS
 
 EXPR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:([-+])\s*([A-Za-z_][A-Za-z0-9_]*))?\s*$")
 
 
 def _group(key):
-    if key in SIDE_KEYS:
-        return "side"
-    if key in RACK_KEYS:
-        return "rack"
-    if key in AXLE_KEYS:
-        return "axle"
-    return None
+    out = BY_KEY.get(key)
+    return None if out is None else out.group
 
 
 @dataclasses.dataclass(frozen=True)

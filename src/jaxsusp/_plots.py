@@ -6,60 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from ._files import save_figure
+from ._outputs import PANEL_KINDS, panels
 
-# (group, key, label with unit)
-PANELS = {
-    "travel": (
-        ("side", "toe_deg", "toe [deg]"),
-        ("side", "camber_deg", "camber [deg]"),
-        ("side", "caster_deg", "caster [deg]"),
-        ("side", "kpi_deg", "kingpin inclination [deg]"),
-        ("side", "r_k_mm", "scrub radius r_k [mm]"),
-        ("side", "n_k_mm", "caster trail n_k [mm]"),
-        ("side", "p_k_mm", "wheel load arm p_k [mm]"),
-        ("side", "i_steer_mm_per_deg", "i_steer [mm/deg]"),
-        ("side", "r_e_mm", "toe neutral point r_e [mm]"),
-        ("side", "n_e_mm", "toe neutral point n_e [mm]"),
-        ("side", "p_e_mm", "toe neutral arm p_e [mm]"),
-        ("side", "c66_deg_per_kNm", "c6,6 [deg/kN·m]"),
-        ("side", "wheel_rate_N_per_mm", "wheel rate [N/mm]"),
-        ("side", "track_change_mm", "track change (+ out) [mm]"),
-        ("side", "wheel_recession_mm", "wheel recession (+ rear) [mm]"),
-        ("axle", "roll_center_height_mm", "roll-centre height [mm]"),
-    ),
-    "steering": (
-        ("side", "toe_deg", "toe [deg]"),
-        ("axle", "ackermann_error_deg", "Ackermann error [deg]"),
-        ("side", "camber_deg", "camber [deg]"),
-        ("side", "caster_deg", "caster [deg]"),
-        ("side", "kpi_deg", "kingpin inclination [deg]"),
-        ("side", "r_k_mm", "scrub radius r_k [mm]"),
-        ("side", "n_k_mm", "caster trail n_k [mm]"),
-        ("side", "i_steer_mm_per_deg", "i_steer [mm/deg]"),
-        ("side", "r_e_mm", "toe neutral point r_e [mm]"),
-        ("side", "n_e_mm", "toe neutral point n_e [mm]"),
-        ("side", "c66_deg_per_kNm", "c6,6 [deg/kN·m]"),
-        ("rack", "rack_force_N", "steering force on rack [N]"),
-    ),
-    "force": (
-        ("side", "toe_deg", "toe [deg]"),
-        ("side", "camber_deg", "camber [deg]"),
-        ("side", "r_k_mm", "scrub radius r_k [mm]"),
-        ("side", "n_k_mm", "caster trail n_k [mm]"),
-        ("side", "p_k_mm", "wheel load arm p_k [mm]"),
-        ("side", "i_steer_mm_per_deg", "i_steer [mm/deg]"),
-        ("side", "r_e_mm", "toe neutral point r_e [mm]"),
-        ("side", "n_e_mm", "toe neutral point n_e [mm]"),
-        ("side", "p_e_mm", "toe neutral arm p_e [mm]"),
-        ("side", "c66_deg_per_kNm", "c6,6 [deg/kN·m]"),
-        ("side", "wheel_recession_mm", "wheel recession (+ rear) [mm]"),
-        ("side", "wheel_travel_mm", "wheel travel [mm]"),
-        ("rack", "rack_force_N", "steering force on rack [N]"),
-        ("rack", "rack_travel_mm", "rack travel [mm]"),
-        ("side", "vertical_force_N", "vertical wheel force [N]"),
-        ("side", "caster_deg", "caster [deg]"),
-    ),
-}
+# Panels of the K&C figures: (group, key, label with unit), from the output registry.
+PANELS = {kind: panels(kind) for kind in PANEL_KINDS}
 
 
 def _plt():

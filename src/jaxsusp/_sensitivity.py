@@ -24,11 +24,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._characteristics import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
 from ._config import ConfigError, Section
 from ._continuation import continuation, run
-from ._design import AXES, Design, parse_variables
+from ._design import Design, parse_variables
 from ._loadcases import LoadCase
+from ._outputs import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
+from ._parameters import AXES, CURVES, RATES, bushing_entries
 
 DEFAULT_VALUES = (
     "r_k_mm",
@@ -44,17 +45,6 @@ DEFAULT_VALUES = (
 
 RACK_AXLE_KEYS = RACK_KEYS + AXLE_KEYS
 
-_SCALARS = (
-    ("spring", "rate"),
-    ("bump_stop", "rate"),
-    ("rebound_stop", "rate"),
-    ("arb", "rate"),
-    ("steering", "torsion_bar_rate"),
-    ("steering", "hardy_disc_rate"),
-    ("wheel", "tyre_vertical_rate"),
-)
-_CURVES = (("spring", "curve"), ("bump_stop", "curve"), ("rebound_stop", "curve"))
-
 
 def _entries(cfg: Section, hardpoints: bool, rates: bool) -> list:
     """``[[optimize.variable]]``-style tables for every coordinate and rate of `cfg`."""
@@ -68,21 +58,15 @@ def _entries(cfg: Section, hardpoints: bool, rates: bool) -> list:
     for name, b in cfg.data.get("bushings", {}).items():
         if rigid_all or not isinstance(b, dict) or b.get("rigid", False):
             continue
-        for field, prefix in (("stiffness", "curve_"), ("torsional", "curve_r")):
-            for a in AXES:
-                if f"{prefix}{a}" in b:
-                    out.append({"curve": f"bushings.{name}.{prefix}{a}", "range": [0.5, 2.0]})
-                elif field in b:
-                    out.append({"rate": f"bushings.{name}.{field}.{a}", "range": [0.5, 2.0]})
-    for table, key in _SCALARS:
-        t = cfg.data.get(table, {})
-        if isinstance(t, dict) and key in t and not (table != "steering" and "curve" in t):
-            if float(t[key]) > 0.0:
-                out.append({"rate": f"{table}.{key}", "range": [0.5, 2.0]})
-    for table, key in _CURVES:
-        t = cfg.data.get(table, {})
-        if isinstance(t, dict) and key in t:
-            out.append({"curve": f"{table}.{key}", "range": [0.5, 2.0]})
+        for kind, path in bushing_entries(name, b):
+            out.append({kind: path, "range": [0.5, 2.0]})
+    for rate in RATES:
+        value = rate.value(cfg.data)
+        if value is not None and value > 0.0:
+            out.append({"rate": rate.path, "range": [0.5, 2.0]})
+    for curve in CURVES:
+        if curve.in_sensitivities and curve.present(cfg.data):
+            out.append({"curve": curve.path, "range": [0.5, 2.0]})
     return out
 
 

@@ -49,7 +49,7 @@ import lineax as lx
 import optimistix as optx
 from jaxtyping import Array, Bool, Float, Int
 
-from ._linalg import factor, factor_solve, is_plain
+from ._linalg import factor, factor_solve
 from ._rotation import left_jacobian, left_jacobian_inverse
 
 
@@ -105,13 +105,14 @@ def solution_factors(factors: Factors, y, n_bodies: int) -> Factors:
     return Factors(factors.lu, factors.piv, T, factors.plain, factors.rotations_first)
 
 
-def blank_factors(n: int, n_bodies: int, dtype, rotations_first: bool) -> Factors:
+def blank_factors(
+    n: int, n_bodies: int, dtype, rotations_first: bool, plain: bool = False
+) -> Factors:
     """Placeholder factors (the identity) with the structure of :func:`factor`'s: what a
     solve that forms its own first Jacobian is given (``options={"fresh": True}``), e.g. the
     first row of a scan whose carry holds the factors."""
     # The identity permutation: int32 from LAPACK's pivots, the default int in plain JAX.
     # (Not `jax.eval_shape(factor, ...)`: its trace cache ignores the linear-algebra mode.)
-    plain = is_plain()
     piv = jnp.arange(n) if plain else jnp.arange(n, dtype=jnp.int32)
     lu = jnp.eye(n, dtype=dtype)
     T = jnp.broadcast_to(jnp.eye(3, dtype=dtype), (n_bodies, 3, 3))
@@ -193,16 +194,17 @@ class DampedNewton(optx.AbstractRootFinder):
     local: bool = eqx.field(static=True, default=False)
     chords: int = eqx.field(static=True, default=8)
     chord_rate: float = eqx.field(static=True, default=0.25)
+    plain: bool = eqx.field(static=True, default=False)  # factorise in plain JAX (_linalg)
 
     def _factors(self, fn, y, args):
-        lu, piv = factor(self._jac(fn, y, args))
+        lu, piv = factor(self._jac(fn, y, args), self.plain)
         nb = self.n_bodies
         if self.local:
             theta = rotations(y, nb, self.rotations_first)
             T = jax.vmap(left_jacobian_inverse)(theta)
         else:
             T = jnp.broadcast_to(jnp.eye(3, dtype=y.dtype), (nb, 3, 3))
-        factors = Factors(lu, piv, T, is_plain(), self.rotations_first)
+        factors = Factors(lu, piv, T, self.plain, self.rotations_first)
         return jax.lax.stop_gradient(factors)
 
     def _merit_norm(self, f):
@@ -239,7 +241,9 @@ class DampedNewton(optx.AbstractRootFinder):
         prev = options.get("factors")
         fresh = options.get("fresh")
         if prev is None:
-            prev = blank_factors(y.shape[0], self.n_bodies, y.dtype, self.rotations_first)
+            prev = blank_factors(
+                y.shape[0], self.n_bodies, y.dtype, self.rotations_first, self.plain
+            )
             seeded = jnp.array(False)
         else:
             seeded = jnp.array(True) if fresh is None else ~jnp.asarray(fresh, bool)

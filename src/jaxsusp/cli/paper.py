@@ -369,8 +369,8 @@ def figures(d: dict, out: Path):
 
 
 def write_csv(d: dict, out: Path):
-    from jaxsusp._characteristics import table_columns
     from jaxsusp._files import write_columns as _write
+    from jaxsusp._outputs import table_columns
 
     cols = {"wheel_travel_mm_input": d["travel_mm"], **table_columns(d["travel"])}
     _write(out / "paper_travel.csv", cols)

@@ -26,25 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from jaxsusp._files import save_npy, sha256, write_columns, write_json
+from jaxsusp._outputs import COLUMNS
 from jaxsusp.cli._common import Bar, error, start
 
 CHUNK = 21  # steps per compiled sweep piece: one compilation serves every load case
-
-COLUMNS = (
-    ("toe_deg", "toe", "deg"),
-    ("camber_deg", "camber", "deg"),
-    ("caster_deg", "caster", "deg"),
-    ("kpi_deg", "KPI", "deg"),
-    ("r_k_mm", "r_k", "mm"),
-    ("n_k_mm", "n_k", "mm"),
-    ("p_k_mm", "p_k", "mm"),
-    ("i_steer_mm_per_deg", "i_steer", "mm/deg"),
-    ("r_e_mm", "r_e", "mm"),
-    ("n_e_mm", "n_e", "mm"),
-    ("p_e_mm", "p_e", "mm"),
-    ("c66_deg_per_kNm", "c66", "deg/kNm"),
-    ("vertical_force_N", "Fz", "N"),
-)
 
 
 def _parser():
@@ -122,9 +107,9 @@ def case_record(case, digest: str) -> dict:
 def run_case(model, case, out: Path | None, plots: bool, label: str = ""):
     """Run one load case (and its eq. 10/15 check); write its files. Returns (values, eq)."""
     import jaxsusp
-    from jaxsusp._characteristics import table_columns
     from jaxsusp._continuation import run
     from jaxsusp._eq10_15 import VALIDATED
+    from jaxsusp._outputs import table_columns
     from jaxsusp._plots import panel_kind, plot_case, plot_eq10_15
 
     bar = ProgressBar(case.name)

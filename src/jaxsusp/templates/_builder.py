@@ -28,6 +28,7 @@ from .._model import (
     Steering,
     Stop,
     TorsionBar,
+    Vehicle,
     Wheel,
     least_aligned_axis,
 )
@@ -252,7 +253,7 @@ class AxleBuilder:
         sec = self.cfg.table("spring", required=True)
         sec.check_keys(("rate", "preload", "free_length", "curve"))
         lo, up = self.k("spring_lower"), self.k("spring_upper")
-        L = float(np.linalg.norm(self.points[lo] - self.points[up]))
+        L = float(design_length(self.points, lo, up))
         curve = None
         rate = 0.0
         preload = 0.0
@@ -269,8 +270,8 @@ class AxleBuilder:
             if sec.has("preload"):
                 preload = sec.number("preload")
             else:
-                free = sec.number("free_length", positive=True) * MM
-                preload = rate * (free - L)
+                free = sec.number("free_length", positive=True)
+                preload = preload_from_free_length(rate, free, L)
         self.elements.append(
             CoilSpring(
                 name=self.k("spring"),
@@ -290,7 +291,7 @@ class AxleBuilder:
 
     def stops(self, lower_body, lower_key, upper_body, upper_key):
         lo, up = self.k(lower_key), self.k(upper_key)
-        L = float(np.linalg.norm(self.points[lo] - self.points[up]))
+        L = float(design_length(self.points, lo, up))
         for kind in ("bump", "rebound"):
             sec = self.cfg.table(f"{kind}_stop")
             if sec is None:
@@ -335,6 +336,48 @@ def _check_bushing(b: Section):
                 raise b.error(key, "missing (required unless rigid = true)")
 
 
+# What the builder derives from the hardpoints; :func:`derived` recomputes it for a model whose
+# hardpoints were moved in place (the design variables), so that a moved model equals the
+# same design loaded from its config.
+
+
+def rack_center(points: dict):
+    """The rack's reference point: midway between the tie rods' inner points."""
+    return 0.5 * (points["L.tierod_inner"] + points["R.tierod_inner"])
+
+
+def design_length(points: dict, key_i: str, key_j: str):
+    """Design length (m) of a spring or stop between two hardpoints."""
+    return jnp.linalg.norm(jnp.asarray(points[key_i]) - jnp.asarray(points[key_j]))
+
+
+def preload_from_free_length(rate, free_length_mm, length):
+    """A linear spring's preload (N) at its design `length` (m) from its free length (mm)."""
+    return rate * (free_length_mm * MM - length)
+
+
+def derived(model: Model, free_length_mm: float | None = None) -> Model:
+    """`model` with what the builder derives from its hardpoints recomputed: the rack centre,
+    the design lengths of springs and stops, and (with the config's spring ``free_length``, in
+    mm) the spring preload."""
+    import equinox as eqx
+
+    from .._parameters import replace_element
+
+    pts = dict(model.points)
+    if "rack_center" in pts:
+        pts["rack_center"] = rack_center(pts)
+    model = eqx.tree_at(lambda m: m.points, model, pts)
+    for e in model.elements:
+        if isinstance(e, (CoilSpring, Stop)):
+            L = design_length(pts, e.key_i, e.key_j)
+            fields = {"L_design": L}
+            if isinstance(e, CoilSpring) and free_length_mm is not None and e.curve is None:
+                fields["preload"] = preload_from_free_length(e.rate, free_length_mm, L)
+            model = replace_element(model, e.name, **fields)
+    return model
+
+
 def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, file: str) -> Model:
     b = AxleBuilder(cfg, spec, points_mm, mode)
     carriers = []
@@ -343,8 +386,7 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         carriers.append(spec.corner(b, side))
     # Rack: a body translating along y, with the tie rods' inner points on it.
     b.side = "C"
-    rack_center = 0.5 * (b.points["L.tierod_inner"] + b.points["R.tierod_inner"])
-    b.points["rack_center"] = rack_center
+    b.points["rack_center"] = rack_center(b.points)
     b.bodies.append("rack")
     b.refs.append("rack_center")
     rack = len(b.bodies) - 1
@@ -393,27 +435,28 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         wheels=wheels,
         # Static data: what changes the structure or the formulas, not where it came from (the
         # config's file name would make same-structure models compile separately).
-        info=(("template", spec.name), ("mode", mode)) + _vehicle(cfg),
+        info=(("template", spec.name), ("mode", mode)),
+        vehicle=_vehicle(cfg),
     )
 
 
-def _vehicle(cfg: Section) -> tuple:
+def _vehicle(cfg: Section) -> Vehicle:
     """``[vehicle]``: data used only by anti-dive / anti-lift and the Ackermann error."""
     sec = cfg.table("vehicle")
     if sec is None:
-        return ()
+        return Vehicle()
     sec.check_keys(("wheelbase", "cg_height", "brake_front", "drive_front"))
-    out = []
+    out = {}
     for key in ("wheelbase", "cg_height"):
         if sec.has(key):
-            out.append((key, sec.number(key, positive=True) * MM))
+            out[key] = sec.number(key, positive=True) * MM
     for key in ("brake_front", "drive_front"):
         if sec.has(key):
             v = sec.number(key, min=0.0)
             if v > 1.0:
                 raise sec.error(key, f"expected a fraction between 0 and 1, got {v:g}")
-            out.append((key, v))
-    return tuple(out)
+            out[key] = v
+    return Vehicle(**out)
 
 
 def _steering(cfg: Section, rack: int) -> Steering:

@@ -1,0 +1,419 @@
+"""Every value jaxsusp reports, in one registry: key, group, unit, plot label, definition.
+
+The characteristic values (:func:`jaxsusp.characteristics`), the per-step CSV columns and the
+printed table of the sweep command, the K&C plot panels, and the names the optimiser's targets
+and the sensitivities accept are all read from :data:`OUTPUTS`. A new output is one entry
+here plus its formula (a test checks that what is computed is what is registered, key for key
+and in order).
+
+Groups: ``side`` (each wheel, in its own side's frame: the right wheel's values are those of
+the mirrored axle), ``rack``, ``axle``. Units are those of the key's suffix (SPEC section 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class Output:
+    """One reported value.
+
+    - `key`: its name in results and CSV columns, ending in its unit (``toe_deg``).
+    - `group`: ``"side"``, ``"rack"`` or ``"axle"``.
+    - `unit`: as printed (``deg``, ``mm/deg``, ...).
+    - `label`: axis label of its plot panel, with unit.
+    - `doc`: what it is (sign, reference, source).
+    - `short`: column head in the sweep command's printed table; ``""``: not printed.
+    - `panels`: ``((kind, position), ...)``: the K&C plot panels it appears in (kinds
+      ``travel``, ``steering``, ``force``; position in that figure's grid, row by row).
+    - `sweep_only`: only a sweep computes it (it needs the sweep's design point).
+    """
+
+    key: str
+    group: str
+    unit: str
+    label: str
+    doc: str
+    short: str = ""
+    panels: tuple = ()
+    sweep_only: bool = False
+
+
+def _o(key, group, unit, label, doc, short="", panels=(), sweep_only=False):
+    return Output(key, group, unit, label, doc, short, tuple(panels), sweep_only)
+
+
+T, S, F = "travel", "steering", "force"
+
+OUTPUTS = (
+    # -- each wheel: angles and the kinematic steering axis (paper, section 3) ----------------
+    _o(
+        "toe_deg",
+        "side",
+        "deg",
+        "toe [deg]",
+        "toe angle, + toe-in",
+        "toe",
+        ((T, 0), (S, 0), (F, 0)),
+    ),
+    _o(
+        "camber_deg",
+        "side",
+        "deg",
+        "camber [deg]",
+        "camber angle, + top outward",
+        "camber",
+        ((T, 1), (S, 2), (F, 1)),
+    ),
+    _o(
+        "caster_deg",
+        "side",
+        "deg",
+        "caster [deg]",
+        "caster angle of the steering axis (C-based, column 14), + top rearward",
+        "caster",
+        ((T, 2), (S, 3), (F, 15)),
+    ),
+    _o(
+        "kpi_deg",
+        "side",
+        "deg",
+        "kingpin inclination [deg]",
+        "kingpin inclination of the steering axis (C-based), + top inboard",
+        "KPI",
+        ((T, 3), (S, 4)),
+    ),
+    _o(
+        "r_k_mm",
+        "side",
+        "mm",
+        "scrub radius r_k [mm]",
+        "kinematic steering axis: lateral lever arm at the contact patch (scrub radius), + when "
+        "the axis meets the ground inboard of the contact point",
+        "r_k",
+        ((T, 4), (S, 5), (F, 2)),
+    ),
+    _o(
+        "n_k_mm",
+        "side",
+        "mm",
+        "caster trail n_k [mm]",
+        "kinematic steering axis: longitudinal lever arm at the contact patch (caster trail), + "
+        "when the axis meets the ground ahead of the contact point",
+        "n_k",
+        ((T, 5), (S, 6), (F, 3)),
+    ),
+    _o(
+        "p_k_mm",
+        "side",
+        "mm",
+        "wheel load arm p_k [mm]",
+        "kinematic steering axis: lever arm of the vertical wheel load",
+        "p_k",
+        ((T, 6), (F, 4)),
+    ),
+    _o(
+        "kingpin_offset_mm",
+        "side",
+        "mm",
+        "kingpin offset [mm]",
+        "kingpin offset at the wheel centre of the steering axis (C-based)",
+    ),
+    _o(
+        "caster_offset_mm",
+        "side",
+        "mm",
+        "caster offset [mm]",
+        "caster offset at the wheel centre of the steering axis (C-based)",
+    ),
+    _o(
+        "i_steer_mm_per_deg",
+        "side",
+        "mm/deg",
+        "i_steer [mm/deg]",
+        "steering ratio: rack travel per degree of wheel steer",
+        "i_steer",
+        ((T, 7), (S, 7), (F, 5)),
+    ),
+    # -- each wheel: the elastic steering axis / toe neutral point (paper, section 3) ---------
+    _o(
+        "r_e_mm",
+        "side",
+        "mm",
+        "toe neutral point r_e [mm]",
+        "elastic axis: lateral position of the toe neutral point (a longitudinal force there "
+        "gives no toe)",
+        "r_e",
+        ((T, 8), (S, 8), (F, 6)),
+    ),
+    _o(
+        "n_e_mm",
+        "side",
+        "mm",
+        "toe neutral point n_e [mm]",
+        "elastic axis: longitudinal position of the toe neutral point for lateral force",
+        "n_e",
+        ((T, 9), (S, 9), (F, 7)),
+    ),
+    _o(
+        "p_e_mm",
+        "side",
+        "mm",
+        "toe neutral arm p_e [mm]",
+        "elastic axis: lever arm of the vertical wheel load about it",
+        "p_e",
+        ((T, 10), (F, 8)),
+    ),
+    _o(
+        "c66_deg_per_kNm",
+        "side",
+        "deg/kNm",
+        "c6,6 [deg/kN·m]",
+        "toe compliance: wheel rotation about z per moment about z, C(6,6)",
+        "c66",
+        ((T, 11), (S, 10), (F, 9)),
+    ),
+    # -- each wheel: position and load --------------------------------------------------------
+    _o("wheel_center_x_mm", "side", "mm", "wheel centre x [mm]", "wheel centre, global x"),
+    _o("wheel_center_y_mm", "side", "mm", "wheel centre y [mm]", "wheel centre, global y"),
+    _o("wheel_center_z_mm", "side", "mm", "wheel centre z [mm]", "wheel centre, global z"),
+    _o(
+        "wheel_travel_mm",
+        "side",
+        "mm",
+        "wheel travel [mm]",
+        "wheel-centre z from design, + bump",
+        panels=((F, 11),),
+    ),
+    _o(
+        "loaded_radius_mm",
+        "side",
+        "mm",
+        "loaded radius [mm]",
+        "loaded tyre radius at the operating point",
+    ),
+    _o(
+        "vertical_force_N",
+        "side",
+        "N",
+        "vertical wheel force [N]",
+        "upward force on the wheel centre from the jack or the tyre",
+        "Fz",
+        ((F, 14),),
+    ),
+    _o(
+        "wheel_recession_mm",
+        "side",
+        "mm",
+        "wheel recession (+ rear) [mm]",
+        "wheel-centre x from design, + rearward",
+        panels=((T, 14), (F, 10)),
+    ),
+    _o(
+        "track_change_mm",
+        "side",
+        "mm",
+        "track change (+ out) [mm]",
+        "tyre contact point's lateral move from design, + outward",
+        panels=((T, 13),),
+    ),
+    # -- each wheel: K&C tangents (Adams/Car definitions, from C) -----------------------------
+    _o(
+        "bump_steer_deg_per_mm",
+        "side",
+        "deg/mm",
+        "bump steer [deg/mm]",
+        "d toe / d wheel travel in parallel travel",
+    ),
+    _o(
+        "bump_camber_deg_per_mm",
+        "side",
+        "deg/mm",
+        "bump camber [deg/mm]",
+        "d camber / d wheel travel in parallel travel",
+    ),
+    _o(
+        "wheel_rate_N_per_mm",
+        "side",
+        "N/mm",
+        "wheel rate [N/mm]",
+        "vertical force per wheel travel in parallel travel",
+        panels=((T, 12),),
+    ),
+    _o(
+        "ride_rate_N_per_mm",
+        "side",
+        "N/mm",
+        "ride rate [N/mm]",
+        "the wheel rate in series with the tyre rate",
+    ),
+    _o(
+        "anti_dive_pct",
+        "side",
+        "%",
+        "anti-dive [%]",
+        "braking at the contact patch (outboard brakes), with [vehicle]'s brake share",
+    ),
+    _o(
+        "anti_lift_pct",
+        "side",
+        "%",
+        "anti-lift [%]",
+        "drive force at the wheel centre, with [vehicle]'s drive share",
+    ),
+    _o(
+        "aligning_torque_steer_deg_per_kNm",
+        "side",
+        "deg/kNm",
+        "aligning-torque steer [deg/kN·m]",
+        "toe per aligning torque on both wheels, C(6,6) + C(6,12)",
+    ),
+    _o(
+        "lateral_force_steer_deg_per_kN",
+        "side",
+        "deg/kN",
+        "lateral-force steer [deg/kN]",
+        "toe per lateral force (+y) at both contact patches",
+    ),
+    _o(
+        "lateral_force_camber_deg_per_kN",
+        "side",
+        "deg/kN",
+        "lateral-force camber [deg/kN]",
+        "camber per lateral force (+y) at both contact patches",
+    ),
+    _o(
+        "braking_force_steer_deg_per_kN",
+        "side",
+        "deg/kN",
+        "braking-force steer [deg/kN]",
+        "toe per braking force (+x) at both contact patches",
+    ),
+    _o(
+        "braking_force_camber_deg_per_kN",
+        "side",
+        "deg/kN",
+        "braking-force camber [deg/kN]",
+        "camber per braking force (+x) at both contact patches",
+    ),
+    # -- the rack ------------------------------------------------------------------------------
+    _o(
+        "rack_travel_mm",
+        "rack",
+        "mm",
+        "rack travel [mm]",
+        "rack travel from design, + toward +y",
+        panels=((F, 13),),
+    ),
+    _o(
+        "rack_force_N",
+        "rack",
+        "N",
+        "steering force on rack [N]",
+        "force of the steering system on the rack, + toward +y",
+        panels=((S, 11), (F, 12)),
+    ),
+    _o(
+        "steering_wheel_angle_deg",
+        "rack",
+        "deg",
+        "steering-wheel angle [deg]",
+        "held steering-wheel angle",
+    ),
+    _o(
+        "torsion_bar_torque_Nm",
+        "rack",
+        "N·m",
+        "torsion-bar torque [N·m]",
+        "torque in the steering column's torsion bar",
+    ),
+    # -- the axle ------------------------------------------------------------------------------
+    _o(
+        "roll_center_height_mm",
+        "axle",
+        "mm",
+        "roll-centre height [mm]",
+        "kinematic roll centre above the ground under the wheels",
+        panels=((T, 15),),
+    ),
+    _o("roll_center_y_mm", "axle", "mm", "roll-centre y [mm]", "kinematic roll centre, global y"),
+    _o(
+        "roll_rate_Nmm_per_deg",
+        "axle",
+        "N·mm/deg",
+        "roll rate [N·mm/deg]",
+        "roll moment per roll angle in opposite travel",
+    ),
+    _o("track_mm", "axle", "mm", "track [mm]", "between the tyre contact points"),
+    _o(
+        "steer_angle_left_deg",
+        "axle",
+        "deg",
+        "steer angle left [deg]",
+        "left wheel's steer from the design toe, + turning left",
+        sweep_only=True,
+    ),
+    _o(
+        "steer_angle_right_deg",
+        "axle",
+        "deg",
+        "steer angle right [deg]",
+        "right wheel's steer from the design toe, + turning left",
+        sweep_only=True,
+    ),
+    _o(
+        "ackermann_error_deg",
+        "axle",
+        "deg",
+        "Ackermann error [deg]",
+        "inner wheel's steer minus the Ackermann angle for the outer one, + inner steers more",
+        panels=((S, 1),),
+        sweep_only=True,
+    ),
+)
+
+BY_KEY = {o.key: o for o in OUTPUTS}
+if len(BY_KEY) != len(OUTPUTS):  # pragma: no cover - a registry edit gone wrong
+    raise RuntimeError("duplicate output keys")
+
+
+def keys(group: str) -> tuple:
+    """The keys of a group, in registry order."""
+    return tuple(o.key for o in OUTPUTS if o.group == group)
+
+
+SIDE_KEYS = keys("side")
+RACK_KEYS = keys("rack")
+AXLE_KEYS = keys("axle")
+
+
+def panels(kind: str) -> tuple:
+    """``((group, key, label), ...)`` of a K&C figure kind, in grid order."""
+    entries = sorted(
+        ((pos, o) for o in OUTPUTS for k, pos in o.panels if k == kind), key=lambda e: e[0]
+    )
+    return tuple((o.group, o.key, o.label) for _, o in entries)
+
+
+PANEL_KINDS = ("travel", "steering", "force")
+
+# The sweep command's printed table: (key, column head, unit).
+COLUMNS = tuple((o.key, o.short, o.unit) for o in OUTPUTS if o.short)
+
+
+def table_columns(values: dict) -> dict:
+    """Flat CSV columns (name -> (n,) array) of a sweep's values: both wheels
+    (``left_toe_deg``, ...), the rack (``rack_force_N``, ...) and the axle
+    (``axle_track_mm``, ...), each group in its key order, then any other keys sorted."""
+    import numpy as np
+
+    order = {"left": SIDE_KEYS, "right": SIDE_KEYS, "rack": RACK_KEYS, "axle": AXLE_KEYS}
+    out = {}
+    for group in ("left", "right", "rack", "axle"):
+        keys = [k for k in order[group] if k in values[group]]
+        keys += sorted(k for k in values[group] if k not in order[group])
+        for k in keys:
+            name = f"{group}_{k}" if group in ("left", "right", "axle") else k
+            out[name] = np.asarray(values[group][k])
+    return out
