@@ -166,16 +166,22 @@ def test_ackermann_error_against_turn_centre(model):
 
 def test_the_output_registry_is_what_is_computed(model, parallel):
     """Every value a sweep reports is in the output registry (jaxsusp._outputs), in its
-    group and order, and every registered output is reported: none is silently dropped
-    from the CSV columns, the plots or the target names. One solve reports all but the
-    sweep-only values."""
+    group, and every registered output is reported: none is silently dropped from the CSV
+    columns (in registry order), the plots or the target names. One solve reports all but
+    the sweep-only values. (Results are dicts in JAX's key order; the registry's order is
+    the CSV's.)"""
     from jaxsusp import _outputs
 
     for group, name in (("side", "left"), ("side", "right"), ("rack", "rack"), ("axle", "axle")):
-        assert tuple(parallel.values[name]) == _outputs.keys(group), name
+        assert sorted(parallel.values[name]) == sorted(_outputs.keys(group)), name
+    cols = list(_outputs.table_columns(parallel.values))
+    want = [f"left_{k}" for k in _outputs.SIDE_KEYS] + [f"right_{k}" for k in _outputs.SIDE_KEYS]
+    want += list(_outputs.RACK_KEYS) + [f"axle_{k}" for k in _outputs.AXLE_KEYS]
+    assert cols == want
     one = jaxsusp.characteristics(model, jaxsusp.solve(model))
     sweep_only = {o.key for o in _outputs.OUTPUTS if o.sweep_only}
-    assert tuple(one["axle"]) == tuple(k for k in _outputs.AXLE_KEYS if k not in sweep_only)
+    assert sorted(one["axle"]) == sorted(set(_outputs.AXLE_KEYS) - sweep_only)
+    assert sorted(one["left"]) == sorted(_outputs.SIDE_KEYS)
     for kind in _outputs.PANEL_KINDS:
         for group, key, label in _outputs.panels(kind):
             assert key in parallel.values["left" if group == "side" else group], key
