@@ -42,6 +42,8 @@ ZERO = 1e-8  # user units (mm, deg, N, ...): below this along a whole sweep, a v
 # tests/make_layout_reference.py): a re-layout changes no result, to 1e-12.
 LAYOUT = np.load(ROOT / "tests" / "data" / "layout_reference.npz")
 LAYOUT_RTOL = 1e-12
+# Outputs added since the stored results were written: computed, not in the files.
+ADDED = {"aligning_torque_camber_deg_per_kNm"}
 
 
 _model = load_named
@@ -58,6 +60,8 @@ def _same_as_before_layout(key, res):
     n = 0
     for group, vals in res.values.items():
         for k, v in vals.items():
+            if k in ADDED:
+                continue
             ref = LAYOUT[f"{key}/{group}/{k}"]
             scale = np.max(np.abs(ref))
             tol = LAYOUT_RTOL * scale if scale > ZERO else ZERO
@@ -79,6 +83,8 @@ def _compare(name, case, res):
     n_values = 0
     for group, vals in res.values.items():
         for k, v in vals.items():
+            if k in ADDED:
+                continue
             ref = REF[f"{key}/{group}/{k}"]
             v = np.asarray(v)
             scale = np.max(np.abs(ref))
@@ -130,6 +136,8 @@ def _max_change(name, case, res):
     key = f"{name}/{case}"
     out = {}
     for k, v in res.values["left"].items():
+        if k in ADDED:
+            continue
         ref = REF[f"{key}/left/{k}"]
         scale = np.max(np.abs(ref))
         if scale > ZERO:

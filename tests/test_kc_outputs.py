@@ -121,6 +121,9 @@ def test_compliance_steer_and_camber(model, typ, key, span):
         assert float(np.asarray(left["aligning_torque_steer_deg_per_kNm"])[MID]) == pytest.approx(
             rot[2] / dF, rel=2e-3
         )
+        assert float(np.asarray(left["aligning_torque_camber_deg_per_kNm"])[MID]) == pytest.approx(
+            rot[0] / dF, rel=5e-3
+        )
         return
     assert float(np.asarray(left[f"{key}_steer_deg_per_kN"])[MID]) == pytest.approx(
         rot[2] / dF, rel=2e-3

@@ -29,7 +29,7 @@ reported side's frame, so a symmetric axle gives equal left and right values). "
 wheel's rotation about +z (``C(6, j)``), "camber" its rotation about +x (``C(4, j)``, + top
 outward for the left wheel); per unit load on both wheels:
 
-- aligning-torque steer ``C(6,6) + C(6,12)`` (deg/kN*m);
+- aligning-torque steer ``C(6,6) + C(6,12)`` and camber ``C(4,6) + C(4,12)`` (deg/kN*m);
 - lateral-force steer / camber, a lateral force ``F_y`` at both contact patches (toward +y: the
   inboard side of the left wheel), ``C(6,2) + R C(6,4) + C(6,8) + R' C(6,10)`` (deg/kN);
 - braking-force steer / camber, a braking force ``F_x`` (+x, rearward) at both contact patches,
@@ -103,6 +103,7 @@ def side_kc(Cs, R, R_other, spin_axis, tyre_rate, veh: dict) -> dict:
         "anti_dive_pct": -v_cp[0] / v_cp[2] * k * veh["brake_front"],
         "anti_lift_pct": -v[0] / v[2] * k * veh["drive_front"],
         "aligning_torque_steer_deg_per_kNm": Cs[5] @ torque * per_kN,
+        "aligning_torque_camber_deg_per_kNm": Cs[3] @ torque * per_kN,
         "lateral_force_steer_deg_per_kN": Cs[5] @ lateral * per_kN,
         "lateral_force_camber_deg_per_kN": Cs[3] @ lateral * per_kN,
         "braking_force_steer_deg_per_kN": Cs[5] @ braking * per_kN,

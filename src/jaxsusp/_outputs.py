@@ -270,6 +270,13 @@ OUTPUTS = (
         "toe per aligning torque on both wheels, C(6,6) + C(6,12)",
     ),
     _o(
+        "aligning_torque_camber_deg_per_kNm",
+        "side",
+        "deg/kNm",
+        "aligning-torque camber [deg/kN·m]",
+        "camber per aligning torque on both wheels, C(4,6) + C(4,12)",
+    ),
+    _o(
         "lateral_force_steer_deg_per_kN",
         "side",
         "deg/kN",
