@@ -9,6 +9,9 @@ import pytest
 import jaxsusp
 from conftest import CONFIGS
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 DW = (CONFIGS / "double_wishbone.toml").read_text()
 K_TYRE = 250.0  # N/mm
 

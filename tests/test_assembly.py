@@ -25,6 +25,9 @@ from jaxsusp import _equilibrium as E
 from jaxsusp._equilibrium import design_state
 from make_core_reference import SHIPPED
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 # The Chrono files whose kinds the shipped configs lack: tabulated curves, a bushing axle, a
 # MacPherson strut with its own topology (the other files share these structures).
 CHRONO = [

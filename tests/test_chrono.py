@@ -114,6 +114,7 @@ def sweeps():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SWEPT)
 def test_sweep_completes(sweeps, name):
     res = sweeps[name]
@@ -155,6 +156,7 @@ def ball_joint_line(name, R_mm):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", DOUBLE_WISHBONES)
 def test_kinematic_axis_is_json_ball_joint_line(sweeps, name):
     res = sweeps["unloaded", name]
@@ -166,6 +168,7 @@ def test_kinematic_axis_is_json_ball_joint_line(sweeps, name):
             assert abs(got - val) < 1e-6, (side, key, got, val)
 
 
+@pytest.mark.slow
 def test_bushing_rigid_limit(sweeps):
     """With every bushing rate x10 ... x1e4 the +-50 mm sweep converges at every step (the
     solver's force rows are weighed by the axle's stiffness level), and at every step C
@@ -193,6 +196,7 @@ def test_bushing_rigid_limit(sweeps):
     assert np.all(errs[-1] < 1e-3)
 
 
+@pytest.mark.slow
 def test_unresolvable_rates_are_refused_and_named(sweeps):
     """Rates above 2e13 N/m: the softer elements' stiffness would be lost in the stiff ones'
     rounding. Every step fails at once (no Newton step) and the diagnosis names the rate."""

@@ -16,6 +16,9 @@ from helpers import wheel_displacement
 from jaxsusp._equilibrium import Drivers, Loads, _solve
 from jaxsusp._units import DEG
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 CONFIG_NAMES = ["double_wishbone", "macpherson", "multilink_front"]
 H_FORCE = 1.0  # N
 H_MOMENT = 0.1  # N*m (the EPS boost is strongly nonlinear near zero torque)

@@ -139,6 +139,7 @@ def test_cli_config_error_exit_code_2(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_cli_axle_that_cannot_assemble(tmp_path):
     # An upper arm only 15 mm long (in the front view) cannot follow 50 mm of bump. In
     # kinematic mode (rigid joints) the axle cannot assemble there; in elastokinematic mode

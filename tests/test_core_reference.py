@@ -35,6 +35,9 @@ from helpers import load_named
 from jaxsusp._model import Bushing, axis_of
 from make_core_reference import CASES, CHRONO, SHIPPED
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 REF = np.load(ROOT / "tests" / "data" / "core_reference.npz")
 RTOL = 1e-9
 ZERO = 1e-8  # user units (mm, deg, N, ...): below this along a whole sweep, a value is zero

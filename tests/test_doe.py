@@ -164,6 +164,7 @@ def test_samplers_are_seeded_prefixes_and_stratified():
     assert np.all(np.sum(s16 < 0.5, axis=0) == 8)
 
 
+@pytest.mark.slow
 def test_sharded_batch_equals_unsharded(setup, batch, one_device):
     """4 devices (shard_map, padded batch) against one device (the same LAPACK LU, a padded
     batch in chunks of four): equal to rounding; against one device without a mesh and with the
@@ -179,6 +180,7 @@ def test_sharded_batch_equals_unsharded(setup, batch, one_device):
     _rows_equal(rows, _doe.rows(problem, design, np.arange(10), ref), 1e-9, residuals=False)
 
 
+@pytest.mark.slow
 def test_failed_samples_are_reported_and_the_rest_kept(setup, batch):
     _, design, problem, ev = setup
     z, out = batch
@@ -200,6 +202,7 @@ def test_failed_samples_are_reported_and_the_rest_kept(setup, batch):
         assert r["status"] == "ok" and math.isfinite(r["objective"])
 
 
+@pytest.mark.slow
 def test_rows_follow_from_the_curves(setup, batch):
     """Worst value, margin and met of a row, recomputed from the sample's full curves (every
     characteristic value over every step), and the variables from the optimiser's mapping."""
@@ -233,6 +236,7 @@ def _meta(config, problem, design, **kw):
     return _doe.study_meta(config, problem, design, settings)
 
 
+@pytest.mark.slow
 def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, one_device, tmp_path):
     from jaxsusp.cli.doe import run_study
 
@@ -265,6 +269,7 @@ def test_interrupt_and_resume_lose_and_repeat_nothing(config, setup, one_device,
     assert run_study(again, problem, design, ev, z)["new"] == 0
 
 
+@pytest.mark.slow
 def test_study_refuses_other_settings_and_foreign_folders(config, setup, tmp_path):
     _, design, problem, _ = setup
     out = tmp_path / "s"
@@ -291,6 +296,7 @@ def test_study_refuses_other_settings_and_foreign_folders(config, setup, tmp_pat
     assert (other / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_parquet_chunks_and_curves(config, setup, tmp_path):
     pytest.importorskip("pyarrow")  # in the test extra; skipped only outside it
     from jaxsusp.cli.doe import run_study
@@ -317,6 +323,7 @@ def test_parquet_chunks_and_curves(config, setup, tmp_path):
     assert table[4][f"margin:{lab}"] == pytest.approx(margin, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, capsys):
     from jaxsusp.cli import doe as cli
 

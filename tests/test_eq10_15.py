@@ -12,6 +12,9 @@ import pytest
 import jaxsusp
 from conftest import CONFIGS
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 CASES = {c.name: c for c in jaxsusp.default_loadcases()}
 
 

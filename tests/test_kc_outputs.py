@@ -14,6 +14,9 @@ from helpers import wheel_displacement
 from jaxsusp._kc import vehicle
 from jaxsusp._units import RAD2DEG
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 N, MID = 21, 10
 
 

@@ -21,6 +21,9 @@ import jaxsusp
 from conftest import CONFIGS
 from jaxsusp._model import CoilSpring, world_point
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 CASES = [
     (0.0, 0.0),
     (50.0, 0.0),

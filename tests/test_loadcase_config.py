@@ -124,6 +124,7 @@ def test_cli_unknown_loadcase(tmp_path):
     assert "no load case named 'braking'" in err and "braking_left" in err
 
 
+@pytest.mark.slow
 def test_cli_writes_csv_compliance_plots_and_resumes(tmp_path):
     out = tmp_path / "out"
     r = _cli(CONFIGS / "double_wishbone.toml", "--loadcase", "braking_left", "--out", out)

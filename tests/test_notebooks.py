@@ -80,6 +80,7 @@ def smoke(tmp_path_factory):
     return r, out
 
 
+@pytest.mark.slow
 def test_notebooks_run_in_smoke_mode(smoke):
     r, out = smoke
     assert r.returncode == 0, r.stdout[-6000:] + "\n" + r.stderr[-6000:]
@@ -89,6 +90,7 @@ def test_notebooks_run_in_smoke_mode(smoke):
             assert (out / name / f).stat().st_size > 0, f"{name}: {f} not written"
 
 
+@pytest.mark.slow
 def test_sensitivity_notebook_numbers(smoke):
     r, out = smoke
     assert r.returncode == 0
@@ -103,6 +105,7 @@ def test_sensitivity_notebook_numbers(smoke):
     assert m and float(m.group(1)) < 1e-5
 
 
+@pytest.mark.slow
 def test_optimisation_notebook_improves(smoke):
     r, out = smoke
     assert r.returncode == 0

@@ -116,6 +116,7 @@ def setup(problem_file):
     return design, problem, settings, z0, z_ref
 
 
+@pytest.mark.slow
 def test_problem_has_every_kind_of_variable(setup):
     design, problem, _, z0, _ = setup
     kinds = [v.kind for v in design.variables]
@@ -133,6 +134,7 @@ def test_problem_has_every_kind_of_variable(setup):
                 np.testing.assert_allclose(np.asarray(v)[: case.n], ref, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_gradient_matches_central_differences(setup):
     design, problem, _, z0, _ = setup
     (f0, aux), g = problem.value_and_grad(z0)
@@ -150,6 +152,7 @@ def test_gradient_matches_central_differences(setup):
     assert np.all(np.abs(g) > 1e-6 * np.max(np.abs(g)))
 
 
+@pytest.mark.slow
 def test_every_value_gradient_matches_central_differences(setup):
     """d value / d variable for each of the twelve targets' values (r_k, n_k, toe, wheel rate,
     r_e, n_e, c6,6 at their steps), isolated by giving one target all the weight, by reverse
@@ -197,6 +200,7 @@ def test_every_value_gradient_matches_central_differences(setup):
     assert np.max(np.abs(J[0:2, 0:2])) > 0.1 and np.max(np.abs(J[8:11, 4:6])) > 1e-3
 
 
+@pytest.mark.slow
 def test_converges_to_the_known_optimum_within_bounds(setup):
     design, problem, settings, z0, z_ref = setup
     opt = Optimizer(problem, settings)
@@ -216,6 +220,7 @@ def test_converges_to_the_known_optimum_within_bounds(setup):
     assert all(b <= a for a, b in zip(f, f[1:]))  # L-BFGS with Armijo steps is monotone
 
 
+@pytest.mark.slow
 def test_bounds_are_active_when_the_optimum_lies_outside(setup):
     design, problem, settings, z0, _ = setup
     params = dict(problem.params)
@@ -244,6 +249,7 @@ def test_bounds_are_active_when_the_optimum_lies_outside(setup):
     assert abs(state["z"][k] - 1.0) < 1e-12  # pressed against its upper bound
 
 
+@pytest.mark.slow
 def test_interrupted_and_resumed_run_ends_where_an_uninterrupted_one_does(setup, tmp_path):
     _, problem, _, _, _ = setup
     settings = Settings(iterations=4, checkpoint_every=1)
@@ -270,6 +276,7 @@ def test_interrupted_and_resumed_run_ends_where_an_uninterrupted_one_does(setup,
     ]
 
 
+@pytest.mark.slow
 def test_cli_ctrl_c_writes_the_best_design_and_resume_finishes(
     problem_file, tmp_path, setup, monkeypatch, capsys
 ):

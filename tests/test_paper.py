@@ -10,6 +10,9 @@ import pytest
 from conftest import ROOT
 from jaxsusp.cli import paper
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 FIGURES = [
     "fig04_neutral_points.png",
     "fig05_r_k_r_e.png",

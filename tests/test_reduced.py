@@ -31,6 +31,9 @@ from jaxsusp._equilibrium import design_state
 from make_core_reference import SHIPPED
 from test_assembly import CHRONO, LOADS
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 
 def test_unknowns_per_template():
     counts = {}

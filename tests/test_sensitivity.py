@@ -14,6 +14,7 @@ import jaxsusp
 from conftest import CONFIGS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["double_wishbone", "macpherson", "multilink_front"])
 def test_every_coordinate_and_rate(name):
     path = CONFIGS / f"{name}.toml"

@@ -170,6 +170,7 @@ def _toy_gradient(linear_solver):
     return jax.grad(out)((A, b))
 
 
+@pytest.mark.slow
 def test_adjoint_solves_with_the_solvers_jacobian(monkeypatch):
     """The implicit adjoint's solves use the Newton solver's own Jacobian (its factors, also
     transposed for reverse mode) and give lineax LU's gradient; the LU is not called."""
@@ -186,6 +187,7 @@ def test_adjoint_solves_with_the_solvers_jacobian(monkeypatch):
     assert float(jnp.max(jnp.abs(ours[1]))) > 1e-2
 
 
+@pytest.mark.slow
 def test_solves_take_chord_steps():
     """From a nearby solution, Newton steps are followed by chord steps (each one residual
     with the factors at hand), and the solution is the same as from design."""

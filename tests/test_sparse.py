@@ -19,6 +19,9 @@ from jaxsusp._compliance import tangent
 from jaxsusp._equilibrium import design_state
 from jaxsusp._sparse import colouring, residual_pattern, sparse_jacobian
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 TEMPLATES = ["double_wishbone", "macpherson", "multilink_front"]
 

@@ -14,6 +14,9 @@ import pytest
 import jaxsusp
 from conftest import CONFIGS
 
+# Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
+pytestmark = pytest.mark.slow
+
 CASE = jaxsusp.loadcase("braking", "braking", 0.0, 4000.0, 3)
 
 
