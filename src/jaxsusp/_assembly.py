@@ -322,7 +322,7 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         pair = (np.arange(k), k + np.arange(k))
         ends = [(j.i, j.j) for j in js]
 
-        def fn(Y, kind=kind, js=js, pair=pair, s=s, ends=ends):
+        def joint_fn(Y, kind=kind, js=js, pair=pair, s=s, ends=ends):
             def gap(Yq):
                 ext = poses_of(ends, Yq.reshape(-1, 2, 6))
                 return batch_residual(kind, model, ext, js, bodies=pair).reshape(-1, s)
@@ -342,7 +342,7 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         q = pair_cols(js)
         eq = [list(range(first[id(j)], first[id(j)] + s)) for j in js]
         cols = [a + b for a, b in zip(q, eq)]
-        add(cols, cols, fn, block)
+        add(cols, cols, joint_fn, block)
 
     # Inline and orientation joints: one item per equation, evaluated together per kind.
     rest = []

@@ -86,6 +86,6 @@ def batched(fn: Callable, *, chunk: int = 16, devices: Sequence | None = None) -
         out = compiled(jax.tree_util.tree_map(padded, x))
         return jax.tree_util.tree_map(lambda a: a[:b], out)
 
-    run.compiled = compiled  # for timing apart from the padding (benchmarks)
-    run.padded_size = lambda b: b + (-b % step)
+    run.compiled = compiled  # type: ignore[attr-defined]  # timed apart from the padding
+    run.padded_size = lambda b: b + (-b % step)  # type: ignore[attr-defined]
     return run

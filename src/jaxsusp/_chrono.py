@@ -428,7 +428,7 @@ def _spring(r: _Reader, L: float) -> dict:
     s = ("Spring",)
     free = r.number(*s, "Free Length", min=0.0)
     P = r.number(*s, "Preload") if r.has(*s, "Preload") else 0.0
-    out = {}
+    out: dict[str, dict] = {}
     if r.has(*s, "Spring Coefficient"):
         if r.has(*s, "Spring Curve Data"):
             raise r.error(s, "give either Spring Coefficient or Spring Curve Data")

@@ -28,7 +28,7 @@ from ._solver import Factors, local_solve
 
 def _dof_rows(model: Model):
     """The DOFs' rows in the full layout (6 per body)."""
-    rows = []
+    rows: list[int] = []
     for body in (model.wheels[0].carrier, model.wheels[1].carrier, model.rack):
         rows.extend(range(6 * body, 6 * body + 6))
     return jnp.array(rows)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
+from typing import Literal, overload
 
 
 class ConfigError(ValueError):
@@ -39,7 +40,13 @@ class Section:
     def has(self, key):
         return key in self.data
 
-    def table(self, key, required=False) -> Section | None:
+    @overload
+    def table(self, key: str, required: Literal[True]) -> Section: ...
+    @overload
+    def table(self, key: str, required: bool = False) -> Section | None: ...
+
+    def table(self, key, required=False):
+        """The sub-table `key` (None when absent, unless `required`)."""
         if key not in self.data:
             if required:
                 raise self.error(None, f"missing table [{self._sub(key)[1:-1]}]")

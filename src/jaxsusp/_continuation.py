@@ -34,6 +34,7 @@ from ._equilibrium import (
     Drivers,
     EquilibriumError,
     Loads,
+    State,
     _solve_factored,
     blank_factors,
     complete_multipliers,
@@ -60,7 +61,7 @@ class SweepResult(eqx.Module):
 
     values: dict
     C: jax.Array
-    states: object
+    states: State
 
     @property
     def converged(self):
@@ -166,7 +167,8 @@ def _kernel(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max
     if drivers.steer.ndim == 2:
         return _cases(model, drivers, loads, base_loads, max_steps)
     one = lambda x: x[None] if _is_array(x) else x  # noqa: E731
-    res = _cases(model, *jax.tree_util.tree_map(one, (drivers, loads, base_loads)), max_steps)
+    d, lo, base = jax.tree_util.tree_map(one, (drivers, loads, base_loads))
+    res = _cases(model, d, lo, base, max_steps)
     return jax.tree_util.tree_map(lambda x: x[0] if _is_array(x) else x, res)
 
 

@@ -28,6 +28,7 @@ import math
 import re
 import warnings
 from pathlib import Path
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -235,10 +236,14 @@ class Evaluator:
         n = z.shape[0]
         full = np.concatenate([z, np.broadcast_to(z[:1], (self.size - n, z.shape[1]))])
         zg = jax.make_array_from_callback(full.shape, self.sharding, lambda idx: full[idx])
+
+        def replicated(a):
+            return jax.make_array_from_callback(
+                np.shape(a), self.replicated, lambda idx: np.asarray(a)[idx]
+            )
+
         params = jax.tree_util.tree_map(
-            lambda a: jax.make_array_from_callback(
-                np.shape(a), self.replicated, lambda idx, a=a: np.asarray(a)[idx]
-            ),
+            replicated,
             self.problem.params,
         )
         out = _host(self._fn(zg, params))
@@ -355,7 +360,7 @@ def read_table(path: Path, fmt: str) -> list:
         rd = csv.DictReader(fh)
         out = []
         for r in rd:
-            row = {}
+            row: dict[str, Any] = {}
             for k, v in r.items():
                 if k == "sample" or k == "targets_met":
                     row[k] = int(v)
@@ -434,10 +439,11 @@ class Study:
 
     def done(self) -> tuple:
         """(sorted sample indices written, next chunk number); checks for repeats."""
-        seen = {}
+        seen: dict[int, Path] = {}
         last = 0
         for p in self.chunk_files():
             m = CHUNK.match(p.name)
+            assert m is not None  # chunk_files() lists only matching names
             if m.group(2) != self.fmt:
                 raise ConfigError(f"{p}: a {m.group(2)} chunk in a {self.fmt} study")
             last = max(last, int(m.group(1)))

@@ -605,7 +605,7 @@ def design_state(model: Model) -> State:
         phi_sw=jnp.zeros(()),
         drivers=Drivers(),
         loads=Loads(),
-        result=optx.RESULTS.successful,
+        result=optx.RESULTS.successful,  # type: ignore[arg-type]  # (an equinox enumeration)
         residual=jnp.zeros(()),
         steps=jnp.zeros((), int),
         chords=jnp.zeros((), int),
@@ -694,10 +694,11 @@ def failure_message(state: State) -> str:
         if float(d.force_mode[0]) > 0.5
         else f"wheel travel ({wt[0]:g}, {wt[1]:g}) mm"
     )
+    outcome: str = optx.RESULTS[state.result]  # type: ignore  # (an equinox enumeration)
     return (
         f"equilibrium did not converge at {where}, "
         f"{what} {st:g} {unit}: max scaled residual {float(state.residual):.3g} after "
-        f"{int(state.steps)} Newton steps ({optx.RESULTS[state.result] or 'diverged'}). "
+        f"{int(state.steps)} Newton steps ({outcome or 'diverged'}). "
         "The axle may not assemble here (a link at a dead point or out of reach)."
     )
 
@@ -723,6 +724,7 @@ def diagnose(model: Model, state: State) -> str:
         k = int(jnp.argmax(g))
         name = joint_equation_names(model)[k]
         joint = next(j for j in model.joints if j.name == name)
+        keys: tuple[str, ...]
         if isinstance(joint, Distance):
             keys = (joint.key_i, joint.key_j)
         elif isinstance(joint, (Spherical, Inline)):
@@ -738,8 +740,8 @@ def diagnose(model: Model, state: State) -> str:
     f = jnp.abs(Q.reshape(-1, 6)).max(axis=1)
     b = int(jnp.argmax(f))
     msg = f"largest force imbalance {float(f[b]):.3g} N on body '{model.body_names[b]}'"
-    k = float(max_rate(model))
-    if k > RESOLVABLE_RATE:
+    rate = float(max_rate(model))
+    if rate > RESOLVABLE_RATE:
         msg += (
             f"; the axle's largest rate, {k:.3g} N/m, is more than float64 resolves next to "
             f"its other elements (rates up to {RESOLVABLE_RATE:.0e} N/m converge): use a "

@@ -26,7 +26,7 @@ def replacing(path, mode: str = "w", *, sync: bool = False):
     tmp = path.with_name(path.name + TMP)
     binary = "b" in mode
     try:
-        with open(tmp, mode, **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
+        with open(tmp, mode) if binary else open(tmp, mode, newline="", encoding="utf-8") as fh:
             yield fh
             if sync:
                 fh.flush()

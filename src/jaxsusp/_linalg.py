@@ -111,7 +111,8 @@ def solve(A, b, plain: bool = False):
     if A.shape[-1] <= 8:
         return small_solve(A, b)
     if plain:
-        return lu_solve(*lu_factor(A), b)
+        lu, perm = lu_factor(A)
+        return lu_solve(lu, perm, b)
     factors = factor(A)
     return jax.lax.custom_linear_solve(
         lambda x: A @ x,
@@ -157,7 +158,8 @@ def factor_solve(factors, b, transpose: bool = False, plain: bool | None = None)
     triangular solve would split over the thread pool, see the module doc). `plain` is
     accepted for the factors' record of their mode; the arithmetic does not depend on it."""
     del plain
-    return (lu_solve_transposed if transpose else lu_solve)(*factors, b)
+    lu, perm = factors
+    return (lu_solve_transposed if transpose else lu_solve)(lu, perm, b)
 
 
 def plain_model(model):

@@ -233,7 +233,7 @@ def apply_boxes(sec: Section, variables: tuple) -> tuple:
     raw = sec.data.get("box", [])
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise sec.error("box", "expected [[optimize.box]] tables")
-    variables = list(variables)
+    out = list(variables)
     for n, data in enumerate(raw):
         t = Section(data, f"[[optimize.box]] #{n + 1}", sec.file)
         t.check_keys(("hardpoint", "min", "max"), required=("hardpoint", "min", "max"))
@@ -243,7 +243,7 @@ def apply_boxes(sec: Section, variables: tuple) -> tuple:
             if lo[a] >= hi[a]:
                 raise t.error("min", f"empty box: min {lo[a]:g} >= max {hi[a]:g} along {'xyz'[a]}")
         hit = False
-        for i, v in enumerate(variables):
+        for i, v in enumerate(out):
             if v.kind != "hardpoint" or v.path != name or "R" in v.sides and len(v.sides) == 1:
                 continue
             hit = True
@@ -253,10 +253,10 @@ def apply_boxes(sec: Section, variables: tuple) -> tuple:
                     "min", f"the initial {name}.{'xyz'[a]} = {v.init:g} lies outside the box"
                 )
             nlo, nhi = max(v.lo, lo[a]), min(v.hi, hi[a])
-            variables[i] = dataclasses.replace(v, lo=nlo, hi=nhi)
+            out[i] = dataclasses.replace(v, lo=nlo, hi=nhi)
         if not hit:
             raise t.error("hardpoint", f"{name!r} is not a design variable; a box would not act")
-    return tuple(variables)
+    return tuple(out)
 
 
 def optimisation_cases(sec: Section, cfg: Section) -> dict:

@@ -13,6 +13,7 @@ Bushing rates and curves are addressed by pattern (``bushings.NAME.stiffness.x``
 from __future__ import annotations
 
 import dataclasses
+import operator
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -30,7 +31,7 @@ def replace_element(model, name: str, **fields):
         raise KeyError(name)
     e = model.elements[n]
     for f, val in fields.items():
-        e = eqx.tree_at(lambda el, f=f: getattr(el, f), e, val, is_leaf=lambda x: x is None)
+        e = eqx.tree_at(operator.attrgetter(f), e, val, is_leaf=lambda x: x is None)
     els = model.elements[:n] + (e,) + model.elements[n + 1 :]
     return eqx.tree_at(lambda m: m.elements, model, els)
 

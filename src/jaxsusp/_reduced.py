@@ -611,6 +611,7 @@ def tangent_values(model, P: Poses):
         parts.append(ax.reshape(-1))
         hp = _hinge_pairs(tree)
         if hp:
+            assert blocks is not None  # hinge pairs are chain entries
             pairs, _ = _pairs(tree)
             idx = np.asarray(hp, int)
             a_of = np.asarray([tree.axis_index(pairs[k][1]) for k in hp], int)

@@ -179,7 +179,7 @@ class DampedNewton(optx.AbstractRootFinder):
     one call site in the traced solver (the step's loop, and the end of the step).
     """
 
-    n_bodies: int = eqx.field(static=True)
+    n_bodies: int = eqx.field(static=True)  # type: ignore[misc]  # (optimistix's fields)
     rotations_first: bool = eqx.field(static=True, default=False)
     n_motion: int | None = eqx.field(static=True, default=None)
     rtol: float = 0.0

@@ -40,7 +40,7 @@ class Bar:
         self.lines = lines
         self.tty = sys.stderr.isatty()
         self.t0 = time.perf_counter()
-        self.last = None
+        self.last: int | None = None
 
     @property
     def elapsed(self) -> float:

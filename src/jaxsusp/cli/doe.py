@@ -85,7 +85,7 @@ class Progress(Bar):
         super().__init__()
         self.total = max(total, 1)
         self.start_done = done
-        self.first = None
+        self.first: tuple[float, int] | None = None
 
     def __call__(self, done: int, failed: int, batch_s: float):
         now = time.perf_counter()

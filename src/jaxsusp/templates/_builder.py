@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
@@ -49,7 +51,7 @@ class TemplateSpec:
     optional_hardpoints: tuple
     bushings: tuple  # bushing names of one corner
     distinct: tuple  # pairs of hardpoints that must not coincide
-    corner: callable  # corner(builder, side) -> None
+    corner: Callable[..., Any]  # corner(builder, side) -> the carrier body
     lower_arm: str  # body carrying arb_link_lower
     doc: dict = field(default_factory=dict)  # hardpoint -> meaning
 
@@ -155,9 +157,10 @@ class AxleBuilder:
                     )
                 )
             return
+        assert b is not None  # an elastic bushing has its table (checked above)
         k = np.asarray(b.vector("stiffness", positive=True)) * RATE_T
         kt = np.asarray(b.vector("torsional", nonneg=True)) * RATE_R
-        curves = []
+        curves: list[Curve | None] = []
         for n, ax in enumerate(("x", "y", "z", "rx", "ry", "rz")):
             key = f"curve_{ax}"
             if b.has(key):
@@ -253,7 +256,7 @@ class AxleBuilder:
         sec = self.cfg.table("spring", required=True)
         sec.check_keys(("rate", "preload", "free_length", "curve"))
         lo, up = self.k("spring_lower"), self.k("spring_upper")
-        L = float(design_length(self.points, lo, up))
+        L = float(design_length(self.points, lo, up, np))
         curve = None
         rate = 0.0
         preload = 0.0
@@ -291,7 +294,7 @@ class AxleBuilder:
 
     def stops(self, lower_body, lower_key, upper_body, upper_key):
         lo, up = self.k(lower_key), self.k(upper_key)
-        L = float(design_length(self.points, lo, up))
+        L = float(design_length(self.points, lo, up, np))
         for kind in ("bump", "rebound"):
             sec = self.cfg.table(f"{kind}_stop")
             if sec is None:
@@ -346,9 +349,10 @@ def rack_center(points: dict):
     return 0.5 * (points["L.tierod_inner"] + points["R.tierod_inner"])
 
 
-def design_length(points: dict, key_i: str, key_j: str):
-    """Design length (m) of a spring or stop between two hardpoints."""
-    return jnp.linalg.norm(jnp.asarray(points[key_i]) - jnp.asarray(points[key_j]))
+def design_length(points: dict, key_i: str, key_j: str, xp=jnp):
+    """Design length (m) of a spring or stop between two hardpoints; `xp`: the array module
+    (the builder computes it in NumPy, a moved design in JAX, possibly traced)."""
+    return xp.linalg.norm(xp.asarray(points[key_i]) - xp.asarray(points[key_j]))
 
 
 def preload_from_free_length(rate, free_length_mm, length):
