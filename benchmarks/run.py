@@ -53,7 +53,6 @@ import jaxsusp  # noqa: E402
 from jaxsusp import _equilibrium as E  # noqa: E402
 from jaxsusp._compliance import _dof_rows, compliance_matrix  # noqa: E402
 from jaxsusp._continuation import RAMP_STEPS, continuation  # noqa: E402
-from jaxsusp._objective import errors_as_nan  # noqa: E402
 from jaxsusp._sparse import n_colours  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -290,9 +289,8 @@ def bench_gradient(name, model, n_steps, fd_vars, log) -> dict:
     J = sweep_objective(model, drivers, loads, base)
     delta = {k: jnp.zeros(3) for k in model.points}
     n = 3 * len(delta)
-    with errors_as_nan():
-        fwd, ftr, fco, fmem = compile_fn(J, delta)
-        grad, gtr, gco, gmem = compile_fn(jax.value_and_grad(J), delta)
+    fwd, ftr, fco, fmem = compile_fn(J, delta)
+    grad, gtr, gco, gmem = compile_fn(jax.value_and_grad(J), delta)
     tf, _ = run_time(fwd, delta)
     tg, (_, g) = run_time(grad, delta)
     # Central differences of the same compiled forward sweep, on the `fd_vars` coordinates

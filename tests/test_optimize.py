@@ -10,6 +10,8 @@ import os
 import subprocess
 import sys
 
+import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -112,7 +114,7 @@ def setup(problem_file):
     params["target"] = np.array(
         [float(np.asarray(v)[np.asarray(m)][0, 0]) for v, m in zip(aux["values"], problem.masks)]
     )
-    problem.params = params
+    problem = problem.with_params(params)
     return design, problem, settings, z0, z_ref
 
 
@@ -132,6 +134,30 @@ def test_problem_has_every_kind_of_variable(setup):
             if k == i:
                 ref = np.stack([np.asarray(res.values[s][t.terms[0][2]]) for s in t.sides], -1)
                 np.testing.assert_allclose(np.asarray(v)[: case.n], ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_objective_has_no_host_callbacks(setup):
+    """The objective and its gradient trace without host callbacks (equinox's runtime errors
+    are one; a sweep that fails gives an infinite objective instead), so the compiled
+    gradient can be stored in the persistent compilation cache, and the problem's arrays are
+    inputs of the traced function, not constants (an equinox Module under filter_jit)."""
+    from jaxsusp._objective import _objective
+
+    design, problem, *_ = setup
+    z = design.to_z(jnp.asarray(design.x0))
+
+    def f(problem, z):
+        return jax.value_and_grad(lambda z: _objective(problem, z, problem.params), has_aux=True)(z)
+
+    closed = jax.make_jaxpr(lambda z: f(problem, z))(z)
+    assert "callback" not in str(closed)
+    data, static = eqx.partition(problem, eqx.is_array)
+    jaxpr = jax.make_jaxpr(lambda d, z: f(eqx.combine(d, static), z))(data, z)
+    n_data = len(jax.tree_util.tree_leaves(data))
+    assert len(jaxpr.jaxpr.invars) == n_data + 1 and n_data > 50
+    # What is baked in as constants when the problem is data: nothing of the model's size.
+    assert sum(np.size(c) for c in jaxpr.consts) < sum(np.size(c) for c in closed.consts)
 
 
 @pytest.mark.slow

@@ -24,6 +24,19 @@ class Section:
         self.path = path  # e.g. "[bushings.lca_front]"
         self.file = file
 
+    # Compared and hashed by content (file, path and data), so that objects holding a config
+    # as static data (a design) compile once per config text, not once per object.
+    def _identity(self) -> tuple:
+        import json
+
+        return (self.file, self.path, json.dumps(self.data, sort_keys=True, default=str))
+
+    def __eq__(self, other):
+        return isinstance(other, Section) and self._identity() == other._identity()
+
+    def __hash__(self):
+        return hash(self._identity())
+
     def error(self, key: str | None, msg: str) -> ConfigError:
         where = self.path if key is None else f"{self.path} {key}"
         return ConfigError(f"{self.file}: {where}: {msg}")

@@ -273,13 +273,25 @@ def parameter(v: Variable):
     return (RATE_BY_PATH if v.kind == "rate" else CURVE_BY_PATH)[v.path]
 
 
-class Design:
-    """The design variables of a config and how they act on its model."""
+class Design(eqx.Module):
+    """The design variables of a config and how they act on its model.
+
+    An equinox Module: the model's arrays are data (a jit-compiled function of a design takes
+    them as inputs, not as constants), the variables and the config are static (compared by
+    value: designs read from the same config text share their compilations).
+    """
+
+    model: Model
+    x0: np.ndarray  # the variables' initial values (config units)
+    variables: tuple = eqx.field(static=True)
+    cfg: Section = eqx.field(static=True)
+    iso: bool = eqx.field(static=True)
+    free_length: bool = eqx.field(static=True)
 
     def __init__(self, cfg: Section, model: Model, variables: tuple):
         self.cfg = cfg
         self.model = model
-        self.variables = variables
+        self.variables = tuple(variables)
         self.iso = cfg.data.get("frame") == "iso"
         self.free_length = "free_length" in cfg.data.get("spring", {})
         self.x0 = np.array([v.init for v in variables])

@@ -30,6 +30,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -133,10 +134,7 @@ def columns(problem, design) -> list:
 
 
 def _sample(problem, curves: bool, plain: bool, z, params):
-    from ._objective import errors_as_nan
-
-    with errors_as_nan():
-        f, aux = problem.objective(z, params, curves=curves, plain_linalg=plain)
+    f, aux = problem.objective(z, params, curves=curves, plain_linalg=plain)
     out = {
         "x": problem.design.from_z(z),
         "f": f,
@@ -204,10 +202,15 @@ class Evaluator:
         self.replicated = NamedSharding(self.mesh, PartitionSpec())
         self.plain = bool(plain)
         plain, chunk = self.plain, self.chunk
+        # The problem's arrays (its model, load cases, masks) are an input of the compiled
+        # function, replicated on every device, not constants baked into it.
+        self.data, static = eqx.partition(problem, eqx.is_array)
+        self._data = None
         key = (problem.key, self.devices, self.size, chunk, self.curves, self.plain)
         if key not in _COMPILED:
 
-            def local(z, params):
+            def local(data, z, params):
+                problem = eqx.combine(data, static)
                 one = jax.vmap(lambda zi: _sample(problem, curves, plain, zi, params))
                 if z.shape[0] == chunk:
                     return one(z)
@@ -217,7 +220,7 @@ class Evaluator:
             fn = jax.shard_map(
                 local,
                 mesh=self.mesh,
-                in_specs=(PartitionSpec("samples"), PartitionSpec()),
+                in_specs=(PartitionSpec(), PartitionSpec("samples"), PartitionSpec()),
                 out_specs=PartitionSpec("samples"),
                 check_vma=False,
             )
@@ -237,29 +240,32 @@ class Evaluator:
         full = np.concatenate([z, np.broadcast_to(z[:1], (self.size - n, z.shape[1]))])
         zg = jax.make_array_from_callback(full.shape, self.sharding, lambda idx: full[idx])
 
-        def replicated(a):
-            return jax.make_array_from_callback(
-                np.shape(a), self.replicated, lambda idx: np.asarray(a)[idx]
-            )
-
-        params = jax.tree_util.tree_map(
-            replicated,
-            self.problem.params,
-        )
-        out = _host(self._fn(zg, params))
+        params = jax.tree_util.tree_map(self._replicated, self.problem.params)
+        if self._data is None:  # the problem's arrays on every device, once
+            self._data = jax.tree_util.tree_map(self._replicated, self.data)
+        out = _host(self._fn(self._data, zg, params))
         return jax.tree_util.tree_map(lambda a: a[:n], out)
+
+    def _replicated(self, a):
+        """`a` as a global array, replicated on every device of the mesh."""
+        a = np.asarray(a)
+        return jax.make_array_from_callback(a.shape, self.replicated, lambda idx: a[idx])
 
 
 def unsharded(problem, z, curves: bool = False, plain: bool = False) -> dict:
     """The same outputs from plain ``jax.jit(jax.vmap(...))`` on the default device: no mesh,
     no ``shard_map``; LAPACK's LU unless `plain` (as :class:`Evaluator`)."""
     plain = bool(plain)
+    data, static = eqx.partition(problem, eqx.is_array)
     key = (problem.key, "unsharded", curves, plain)
     if key not in _COMPILED:
-        _COMPILED[key] = jax.jit(
-            jax.vmap(lambda zi, p: _sample(problem, curves, plain, zi, p), in_axes=(0, None))
-        )
-    return _host(_COMPILED[key](jnp.asarray(z, float), problem.params))
+
+        def batch(data, z, p):
+            one = eqx.combine(data, static)
+            return jax.vmap(lambda zi: _sample(one, curves, plain, zi, p))(z)
+
+        _COMPILED[key] = jax.jit(batch)
+    return _host(_COMPILED[key](data, jnp.asarray(z, float), problem.params))
 
 
 # --------------------------------------------------------------------------- rows

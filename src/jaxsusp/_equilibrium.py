@@ -743,7 +743,7 @@ def diagnose(model: Model, state: State) -> str:
     rate = float(max_rate(model))
     if rate > RESOLVABLE_RATE:
         msg += (
-            f"; the axle's largest rate, {k:.3g} N/m, is more than float64 resolves next to "
+            f"; the axle's largest rate, {rate:.3g} N/m, is more than float64 resolves next to "
             f"its other elements (rates up to {RESOLVABLE_RATE:.0e} N/m converge): use a "
             "joint instead of so stiff a bushing"
         )

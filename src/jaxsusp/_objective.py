@@ -16,10 +16,11 @@ gradient flows through the implicit adjoint of every solve.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import re
+from typing import TYPE_CHECKING
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -31,6 +32,9 @@ from ._loadcase_config import loadcases_from_config, parse_case
 from ._loadcases import stacked
 from ._model import Bushing, batch_deflection, extended
 from ._outputs import AXLE_KEYS, BY_KEY, RACK_KEYS, SIDE_KEYS
+
+if TYPE_CHECKING:
+    from ._design import Design
 
 EXPR = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:([-+])\s*([A-Za-z_][A-Za-z0-9_]*))?\s*$")
 
@@ -274,41 +278,46 @@ def optimisation_cases(sec: Section, cfg: Section) -> dict:
 # --------------------------------------------------------------------------- the objective
 
 
-@contextlib.contextmanager
-def errors_as_nan():
-    """Trace with equinox's runtime errors as NaN instead of host callbacks.
-
-    Equinox's runtime checks (``eqx.error_if``: a solve with ``throw=True`` under ``jit``,
-    lineax's and optimistix's own checks) are, in their default "raise" mode, a
-    host callback; a compiled function with a host callback cannot be stored in the persistent
-    XLA cache, so every run would recompile the gradient (minutes). In "nan" mode a failed
-    solve gives NaN, which the optimiser treats as a rejected step, as it does a sweep that
-    fails to converge. Only the tracing inside this block is affected.
-    """
-    try:
-        import equinox._errors as errs
-    except ImportError:  # pragma: no cover - equinox internals moved; run without the cache
-        yield
-        return
-    old = getattr(errs, "EQX_ON_ERROR", None)
-    if old is None:  # pragma: no cover
-        yield
-        return
-    errs.EQX_ON_ERROR = "nan"
-    try:
-        yield
-    finally:
-        errs.EQX_ON_ERROR = old
-
-
-class Problem:
+class Problem(eqx.Module):
     """Targets and constraints over a set of load cases, as a function of ``z`` in [0, 1]^n.
 
     The load cases are padded to a common step count (repeating the last step, masked out) and
     solved one after another in a single scan, so the solver is traced and compiled once.
+
+    An equinox Module: its design's model, the load cases' arrays, the masks and the target
+    numbers (`params`) are data; the targets, constraints and cases are static (problems read
+    from the same config text share one compiled objective). `key` names it in the DOE's
+    cache of compiled functions (the config's digest, from :func:`load_problem`).
     """
 
-    def __init__(self, design, cases, targets, links=(), bushings=(), *, margin=0.05, weight=100.0):
+    design: Design
+    arrays: tuple
+    step_mask: np.ndarray
+    masks: tuple
+    params: dict
+    targets: tuple = eqx.field(static=True)
+    links: tuple = eqx.field(static=True)
+    bushings: tuple = eqx.field(static=True)
+    margin: float = eqx.field(static=True)
+    constraint_weight: float = eqx.field(static=True)
+    cases: tuple = eqx.field(static=True)
+    P: int = eqx.field(static=True)
+    case_index: tuple = eqx.field(static=True)
+    constraint_names: tuple = eqx.field(static=True)
+    key: tuple = eqx.field(static=True)
+
+    def __init__(
+        self,
+        design,
+        cases,
+        targets,
+        links=(),
+        bushings=(),
+        *,
+        margin=0.05,
+        weight=100.0,
+        key=None,
+    ):
         self.design = design
         self.targets = tuple(targets)
         self.links = tuple(links)
@@ -325,7 +334,7 @@ class Problem:
         self.step_mask = np.zeros((len(self.cases), self.P), bool)
         for i, c in enumerate(self.cases):
             self.step_mask[i, : c.n] = True
-        self.masks = []
+        masks = []
         for t in self.targets:
             c = self.cases[used.index(t.case)]
             m = np.zeros(self.P, bool)
@@ -334,9 +343,10 @@ class Problem:
             if t.range is not None:
                 sel = (x >= t.range[0] - 1e-9) & (x <= t.range[1] + 1e-9)
             m[: c.n] = sel
-            self.masks.append(m)
-        self.case_index = [used.index(t.case) for t in self.targets]
-        self.constraint_names = (
+            masks.append(m)
+        self.masks = tuple(masks)
+        self.case_index = tuple(used.index(t.case) for t in self.targets)
+        self.constraint_names = tuple(
             ["assembly"]
             + [f"link {lk.a}-{lk.b} length change" for lk in self.links]
             + [
@@ -348,39 +358,39 @@ class Problem:
         )
 
         nt = len(self.targets)
-        self.params = {
+        params = {
             "lo": np.array([t.window[0] if t.window else 0.0 for t in self.targets]),
             "hi": np.array([t.window[1] if t.window else 0.0 for t in self.targets]),
             "target": np.array([t.target if t.window is None else 0.0 for t in self.targets]),
             "scale": np.array([t.scale for t in self.targets]),
             "weight": np.array([t.weight for t in self.targets]),
         }
-        assert all(v.shape == (nt,) for v in self.params.values())
+        assert all(v.shape == (nt,) for v in params.values())
         # Margin and constraint weight are data too: changing them does not recompile.
-        self.params["margin"] = np.asarray(self.margin)
-        self.params["constraint_weight"] = np.asarray(self.constraint_weight)
-        # Identity by default; load_problem() keys a problem by its config text, so problems
-        # read from the same config share one traced and compiled objective in a process.
-        self.key = ("id", id(self))
+        params["margin"] = np.asarray(self.margin)
+        params["constraint_weight"] = np.asarray(self.constraint_weight)
+        self.params = params
+        # The DOE's cache key: load_problem() gives the config's digest, so problems read from
+        # the same config share its compiled functions in a process; otherwise this object's.
+        self.key = ("id", id(self)) if key is None else tuple(key)
 
     @property
     def n(self) -> int:
         return len(self.design.variables)
 
     def value_and_grad(self, z, params=None):
-        """``((f, aux), df/dz)``, jit-compiled; `params` (target numbers) are data."""
-        with errors_as_nan():
-            return _VALUE_AND_GRAD(self, jnp.asarray(z), self.params if params is None else params)
+        """``((f, aux), df/dz)``, jit-compiled; `params` (target numbers) are data. The
+        compiled objective has no host callbacks (no ``eqx.error_if``: the sweeps do not
+        raise, a failed one gives an infinite objective), so the persistent compilation cache
+        can store it (tested)."""
+        return _VALUE_AND_GRAD(self, jnp.asarray(z), self.params if params is None else params)
 
     def value(self, z, params=None):
-        with errors_as_nan():
-            return _VALUE(self, jnp.asarray(z), self.params if params is None else params)
+        return _VALUE(self, jnp.asarray(z), self.params if params is None else params)
 
-    def __hash__(self):
-        return hash(self.key)
-
-    def __eq__(self, other):
-        return isinstance(other, Problem) and self.key == other.key
+    def with_params(self, params: dict) -> Problem:
+        """The same problem with other target numbers (see :attr:`params`)."""
+        return eqx.tree_at(lambda p: p.params, self, dict(params))
 
     def target_values(self, res, t, k):
         """(P, sides) values of target `t` from the batched sweep `res` (case index `k`)."""
@@ -474,8 +484,12 @@ def _objective(problem, z, params):
     return problem.objective(z, params)
 
 
-_VALUE_AND_GRAD = jax.jit(jax.value_and_grad(_objective, argnums=1, has_aux=True), static_argnums=0)
-_VALUE = jax.jit(_objective, static_argnums=0)
+@eqx.filter_jit
+def _VALUE_AND_GRAD(problem, z, params):
+    return jax.value_and_grad(lambda z: _objective(problem, z, params), has_aux=True)(z)
+
+
+_VALUE = eqx.filter_jit(_objective)
 
 
 def assembly_failure(problem: Problem, aux) -> str | None:
@@ -521,9 +535,8 @@ def load_problem(path, settings_override=None):
         bushings,
         margin=settings.margin,
         weight=settings.constraint_weight,
+        key=("config", sha256(path)),
     )
-    digest = sha256(path)
-    problem.key = ("config", digest)
     return cfg, model, design, problem, settings
 
 

@@ -17,9 +17,9 @@ kind (value change per 1 mm of hardpoint motion, per +10 % of a rate), the form 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -153,9 +153,9 @@ def _outputs(design: Design, keys: tuple, side: str, x, arrays):
     return out, (out, res.converged)
 
 
-# Design is hashed by identity: one compilation per design, value set, side and step count
+# One compilation per design structure (its arrays are data), value set, side and step count
 # (the load case itself is data, so a travel and a braking sweep share it).
-@functools.partial(jax.jit, static_argnums=(0, 1, 2))
+@eqx.filter_jit
 def _jacobian(design, keys, side, x, arrays):
     return jax.jacfwd(lambda x: _outputs(design, keys, side, x, arrays), has_aux=True)(x)
 
