@@ -65,18 +65,21 @@ def strip(model):
     return dataclasses.replace(model, info=tuple(kv for kv in info if kv[0] != "file"))
 
 
+def record(out: dict, key: str, res):
+    """A sweep's C and every value into `out` under ``key/C``, ``key/group/name``."""
+    out[f"{key}/C"] = np.asarray(res.C)
+    for group, vals in res.values.items():
+        for k, v in vals.items():
+            out[f"{key}/{group}/{k}"] = np.asarray(v)
+    print(key, "ok", flush=True)
+
+
 def main():
     out = {}
     for name, model, cases in models():
         model = strip(model)
         for c in cases:
-            res = jaxsusp.run(model, CASES[c])
-            key = f"{name}/{c}"
-            out[f"{key}/C"] = np.asarray(res.C)
-            for group, vals in res.values.items():
-                for k, v in vals.items():
-                    out[f"{key}/{group}/{k}"] = np.asarray(v)
-            print(key, "ok", flush=True)
+            record(out, f"{name}/{c}", jaxsusp.run(model, CASES[c]))
     np.savez_compressed(OUT, **out)
     print("wrote", OUT, len(out), "arrays")
 

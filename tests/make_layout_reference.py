@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import jaxsusp  # noqa: E402
 from helpers import load_named  # noqa: E402
-from make_core_reference import CASES, CHRONO, SHIPPED  # noqa: E402
+from make_core_reference import CASES, CHRONO, SHIPPED, record  # noqa: E402
 from test_core_reference import FRAME_CHANGED, first_core_frames  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "data" / "layout_reference.npz"
@@ -48,12 +48,7 @@ def runs():
 def main():
     out = {}
     for key, model, c in runs():
-        res = jaxsusp.run(model, CASES[c])
-        out[f"{key}/C"] = np.asarray(res.C)
-        for group, vals in res.values.items():
-            for k, v in vals.items():
-                out[f"{key}/{group}/{k}"] = np.asarray(v)
-        print(key, "ok", flush=True)
+        record(out, key, jaxsusp.run(model, CASES[c]))
     np.savez_compressed(OUT, **out)
     print("wrote", OUT, len(out), "arrays")
 

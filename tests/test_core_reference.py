@@ -52,52 +52,43 @@ ADDED = {"aligning_torque_camber_deg_per_kNm"}
 _model = load_named
 
 
-def _same_as_before_layout(key, res):
-    """Values and C equal to the stored results of the code before the re-layout, to 1e-12
-    of each quantity's largest magnitude along the sweep (values that are rounding noise in
-    both, below ``ZERO``, stay below it)."""
-    C_ref = LAYOUT[f"{key}/C"]
-    np.testing.assert_allclose(
-        np.asarray(res.C), C_ref, rtol=0, atol=LAYOUT_RTOL * np.max(np.abs(C_ref)), err_msg=key
-    )
-    n = 0
-    for group, vals in res.values.items():
-        for k, v in vals.items():
-            if k in ADDED:
-                continue
-            ref = LAYOUT[f"{key}/{group}/{k}"]
-            scale = np.max(np.abs(ref))
-            tol = LAYOUT_RTOL * scale if scale > ZERO else ZERO
-            np.testing.assert_allclose(
-                np.asarray(v), ref, rtol=0, atol=tol, err_msg=f"{key}: {group}.{k}"
-            )
-            n += 1
-    stored = [k for k in LAYOUT.files if k.startswith(key + "/") and not k.endswith("/C")]
-    assert n == len(stored), f"{key}: {len(stored)} stored values, {n} computed"
-
-
-def _compare(name, case, res):
-    key = f"{name}/{case}"
-    _same_as_before_layout(key, res)
-    C_ref = REF[f"{key}/C"]
-    C = np.asarray(res.C)
+def _equal_to(stored, rtol, key, res):
+    """Values and C equal to the `stored` results (an npz) to `rtol` of each quantity's
+    largest magnitude along the sweep; values that are zero by symmetry along a whole sweep
+    (e.g. the roll centre's y on a symmetric axle, below ``ZERO`` in user units) are rounding
+    noise in both, and must stay noise. Every stored value is computed (outputs in ``ADDED``
+    are newer than the files)."""
+    C_ref = stored[f"{key}/C"]
     scale = np.max(np.abs(C_ref))
-    np.testing.assert_allclose(C, C_ref, rtol=0, atol=RTOL * scale, err_msg=f"{key}: C")
+    np.testing.assert_allclose(
+        np.asarray(res.C), C_ref, rtol=0, atol=rtol * scale, err_msg=f"{key}: C"
+    )
     n_values = 0
     for group, vals in res.values.items():
         for k, v in vals.items():
             if k in ADDED:
                 continue
-            ref = REF[f"{key}/{group}/{k}"]
-            v = np.asarray(v)
+            ref = stored[f"{key}/{group}/{k}"]
             scale = np.max(np.abs(ref))
-            # Values that are zero by symmetry (e.g. the roll centre's y on a symmetric axle)
-            # are rounding noise in both cores: they must stay noise.
-            tol = RTOL * scale if scale > ZERO else ZERO
-            np.testing.assert_allclose(v, ref, rtol=0, atol=tol, err_msg=f"{key}: {group}.{k}")
+            tol = rtol * scale if scale > ZERO else ZERO
+            np.testing.assert_allclose(
+                np.asarray(v), ref, rtol=0, atol=tol, err_msg=f"{key}: {group}.{k}"
+            )
             n_values += 1
-    stored = [k for k in REF.files if k.startswith(key + "/") and not k.endswith("/C")]
-    assert n_values == len(stored), f"{key}: {len(stored)} stored values, {n_values} computed"
+    files = [k for k in stored.files if k.startswith(key + "/") and not k.endswith("/C")]
+    assert n_values == len(files), f"{key}: {len(files)} stored values, {n_values} computed"
+
+
+def _same_as_before_layout(key, res):
+    """Equal to the code before the re-layout (022c60a), to 1e-12."""
+    _equal_to(LAYOUT, LAYOUT_RTOL, key, res)
+
+
+def _compare(name, case, res):
+    """Equal to the code before the re-layout to 1e-12, and to the first core to 1e-9."""
+    key = f"{name}/{case}"
+    _same_as_before_layout(key, res)
+    _equal_to(REF, RTOL, key, res)
 
 
 # Configs whose bushings' radial axes point 7 turned: config -> bushings (both sides).

@@ -34,17 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxsusp._doe import (  # noqa: F401  (the Python API, re-exported)
-    DoeSettings,
-    Evaluator,
-    Study,
-    columns,
-    rows,
-    study_meta,
-    target_labels,
-    unit_samples,
-    unsharded,
-)
+from jaxsusp._doe import Evaluator, Study, rows, study_meta, target_labels, unit_samples
 from jaxsusp._files import write_text
 from jaxsusp.cli._common import INTERRUPTED, OK, Bar, error, start, table_md
 
