@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 
+import jax.numpy as jnp
 import pytest
 
 import jaxsusp
@@ -153,3 +154,15 @@ def test_command_dispatch_in_process(capsys):
     assert cli.main(["nope"]) == 2 and "unknown command 'nope'" in capsys.readouterr().err
     for name in cli.COMMANDS:
         assert cli.command(name) is importlib.import_module(f"jaxsusp.cli.{name}").main
+
+
+def test_array_shapes_are_checked_in_the_suite():
+    """The suite runs with jaxtyping's import hook on the package (pyproject addopts): a
+    wrong shape at an annotated boundary is an error, not a silent broadcast."""
+    import jaxtyping
+
+    from jaxsusp._kc import toe_camber
+
+    assert toe_camber(jnp.array([0.0, -1.0, 0.0])).shape == (2,)
+    with pytest.raises(jaxtyping.TypeCheckError, match="toe_camber"):
+        toe_camber(jnp.zeros(2))

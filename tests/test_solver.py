@@ -62,9 +62,13 @@ def test_small_solve_pivots_and_matches_numpy():
 
 
 def test_batched_refuses_a_bad_chunk_or_batch():
-    for chunk in (0, 2.5, True):
+    for chunk in (0, True):
         with pytest.raises(ValueError, match="chunk"):
             jaxsusp.batched(lambda x: x, chunk=chunk)
+    # A float: the library's ValueError, or under the suite's shape checks (jaxtyping's
+    # pytest hook) the annotation's TypeError first; both name the parameter.
+    with pytest.raises((ValueError, TypeError), match="chunk"):
+        jaxsusp.batched(lambda x: x, chunk=2.5)
     run = jaxsusp.batched(lambda x: x, chunk=2, devices=jax.devices()[:1])
     with pytest.raises(ValueError, match="leading"):
         run({"a": jnp.zeros((3, 2)), "b": jnp.zeros((4, 2))})

@@ -24,6 +24,7 @@ from the wheel's spin axis.
 
 import equinox as eqx
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ._compliance import compliance_matrix, mirrored
 from ._equilibrium import State, loaded_radius
@@ -33,7 +34,7 @@ from ._outputs import SIDE_KEYS
 from ._units import DEG, MM, RAD2DEG
 
 
-def steering_axis_values(C, R):
+def steering_axis_values(C: Float[Array, "18 18"], R: Float[Array, ""]) -> dict:
     """Kinematic and elastic steering-axis values from a left-wheel ``C`` (SI) and ``R`` (m)."""
     c = lambda i, j: C[i - 1, j - 1]  # noqa: E731  (1-based, as printed in the paper)
     out = {
@@ -56,7 +57,9 @@ def steering_axis_values(C, R):
     return out
 
 
-def contact_point(wc, s, R):
+def contact_point(
+    wc: Float[Array, "3"], s: Float[Array, "3"], R: Float[Array, ""]
+) -> Float[Array, "3"]:
     """Tyre contact point: ``R`` from the wheel centre, straight down in the wheel plane.
 
     ``s``: spin axis (left-wheel frame, pass the left-frame ``wc`` too).
@@ -66,7 +69,7 @@ def contact_point(wc, s, R):
     return wc + R * d / jnp.linalg.norm(d)
 
 
-def spin_axis(model: Model, state: State, i: int):
+def spin_axis(model: Model, state: State, i: int) -> Float[Array, "3"]:
     """Outboard spin axis of wheel ``i`` at ``state``, mirrored to the left for the right."""
     w = model.wheels[i]
     s = state.poses.R[w.carrier] @ w.spin_axis_design()
@@ -76,7 +79,7 @@ def spin_axis(model: Model, state: State, i: int):
 
 
 @eqx.filter_jit
-def characteristics(model: Model, state: State, C=None) -> dict:
+def characteristics(model: Model, state: State, C: Float[Array, "18 18"] | None = None) -> dict:
     """All characteristic values at ``state``, per side and for the rack.
 
     **Returns:** ``{"left": {...}, "right": {...}, "rack": {...}, "axle": {...}}``. Per-side

@@ -34,7 +34,7 @@ def _dof_rows(model: Model):
     return jnp.array(rows)
 
 
-def dof_loads(model: Model, n: int):
+def dof_loads(model: Model, n: int) -> Float[Array, "{n} 18"]:
     """``E`` (n, 18): the DOFs' generalized forces among the solver's ``n`` unknowns (rows),
     so that ``E^T x`` reads the DOFs' displacements from the unknowns ``x``. The carriers
     are free roots of the tree (:mod:`jaxsusp._reduced`): their six coordinates are

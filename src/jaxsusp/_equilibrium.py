@@ -147,7 +147,7 @@ def joint_equation_names(model: Model) -> list:
     return [j.name for j in order for _ in range(j.size())]
 
 
-def compose(ref: Poses, dq) -> Poses:
+def compose(ref: Poses, dq: Float[Array, " nq"]) -> Poses:
     dq = dq.reshape(-1, 6)
     p = ref.p + dq[:, :3]
     R = jax.vmap(exp_so3)(dq[:, 3:]) @ ref.R
@@ -162,7 +162,7 @@ def loaded_radius(model: Model, wheel_index: int, vertical_force):
     return w.loaded_radius - vertical_force / w.tyre_rate
 
 
-def geometry(model: Model, ref: Poses, dq):
+def geometry(model: Model, ref: Poses, dq: Float[Array, " nq"]):
     """Deflections of the elements (per batched kind, then one by one), joint equations, rack
     travel and wheel-centre heights at the poses ``ref`` moved by ``dq``; and the poses."""
     rack = model.rack
@@ -182,7 +182,15 @@ def geometry(model: Model, ref: Poses, dq):
     return (d, g, u, zc), poses
 
 
-def generalized_forces(model: Model, ref: Poses, dq, lam, up, phi_sw, loads: Loads):
+def generalized_forces(
+    model: Model,
+    ref: Poses,
+    dq: Float[Array, " nq"],
+    lam: Float[Array, " nj"],
+    up: Float[Array, "2"],
+    phi_sw: Float[Array, ""],
+    loads: Loads,
+):
     """Sum of all generalized forces on the bodies (SI) and the joint equations.
 
     ``up`` (2,) is the upward vertical force on each wheel centre (jack or tyre), a dead

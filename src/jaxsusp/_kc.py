@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ._linalg import solve
 from ._rotation import skew
@@ -57,14 +58,14 @@ def vehicle(model) -> dict:
     }
 
 
-def toe_camber(s):
+def toe_camber(s: Float[Array, "3"]) -> Float[Array, "2"]:
     """Toe (+ toe-in) and camber (+ top outward), rad, of a left-wheel outboard spin axis."""
     toe = jnp.arctan2(-s[0], -s[1])
     camber = jnp.arcsin(jnp.clip(-s[2], -1.0, 1.0))
     return jnp.stack([toe, camber])
 
 
-def alignment_rows(s):
+def alignment_rows(s: Float[Array, "3"]) -> Float[Array, "2 3"]:
     """d(toe, camber)/d(rotation increment about the global axes), (2, 3): a rotation
     ``theta`` moves the axis by ``theta x s = -[s]x theta``."""
     return jax.jacfwd(toe_camber)(s) @ -skew(s)
@@ -76,7 +77,14 @@ def _travel(Cs, v):
     return Cs[:, iz] @ a, a
 
 
-def side_kc(Cs, R, R_other, spin_axis, tyre_rate, veh: dict) -> dict:
+def side_kc(
+    Cs: Float[Array, "18 18"],
+    R: Float[Array, ""],
+    R_other: Float[Array, ""],
+    spin_axis: Float[Array, "3"],
+    tyre_rate: Float[Array, ""] | None,
+    veh: dict,
+) -> dict:
     """K&C values of the left wheel of ``Cs`` (SI; the right wheel passes the mirrored C).
 
     ``spin_axis``: that wheel's outboard spin axis (left-wheel frame), ``R`` / ``R_other``:
@@ -111,7 +119,7 @@ def side_kc(Cs, R, R_other, spin_axis, tyre_rate, veh: dict) -> dict:
     }
 
 
-def axle_kc(C, wc, R) -> dict:
+def axle_kc(C: Float[Array, "18 18"], wc: Float[Array, "2 3"], R: Float[Array, "2"]) -> dict:
     """Axle values from the global ``C``: roll-centre height, roll rate, wheel-centre track.
 
     ``wc``: (2, 3) wheel-centre positions (m), ``R``: (2,) loaded radii (m).

@@ -681,7 +681,7 @@ def hessian_blocks(model, P: Poses, Q):
         vals.append(blocks[free].reshape(-1))
     hinge = np.asarray([k for k, b in enumerate(a) if tree.mode[b] == "hinge"], int)
     if hinge.size:
-        ax = axes(model, tree)[np.asarray([tree.axis_index(b) for b in a[hinge]], int)]
+        ax = axes(model, tree)[np.asarray([tree.axis_index(int(b)) for b in a[hinge]], int)]
         rc = np.asarray([tree.rot_cols[b][0] for b in a[hinge]], int)
         rows.append(rc)
         cols.append(rc)
