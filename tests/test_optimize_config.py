@@ -277,3 +277,38 @@ def test_default_output_folders_never_overwrite(tmp_path, monkeypatch, capsys):
     (Path("optimize/axle-2") / "history.csv").write_text("x")
     assert _default_out("configs/axle.toml", False) == Path("optimize/axle-3")
     assert _default_out("configs/axle.toml", True) == Path("optimize/axle-2")
+
+
+@pytest.mark.parametrize("name", ["double_wishbone", "macpherson", "multilink_front"])
+def test_every_registered_rate_loads_as_the_registry_applies_it(name, tmp_path):
+    """Every rate of the parameter registry a config has (every scalar rate, the tyre rate
+    added where the config has none, every bushing rate and curve) as a design variable:
+    written to a config and loaded, the design gives exactly the model the registry's apply
+    gives, so the builder reads what the registry moves (one entry per rate)."""
+    from jaxsusp._parameters import RATES, bushing_entries
+
+    data = tomllib.loads(base_text(name))
+    data["wheel"].setdefault("tyre_vertical_rate", 250.0)
+    paths = [r.path for r in RATES if r.value(data) is not None]
+    assert "wheel.tyre_vertical_rate" in paths and "spring.rate" in paths
+    entries = [e for n, b in data.get("bushings", {}).items() for e in bushing_entries(n, b)]
+    assert entries, "every shipped config has elastic bushings"
+    text = dumps(data) + "\n[optimize]\n"
+    for kind, path in [("rate", p) for p in paths] + entries:
+        text += f'[[optimize.variable]]\n{kind} = "{path}"\nrange = [0.6, 1.7]\n'
+    src = tmp_path / "in.toml"
+    src.write_text(text)
+    cfg = read_toml(src)
+    model = load_config(cfg)
+    design = Design(cfg, model, parse_variables(cfg.table("optimize"), cfg, model))
+    assert len(design.variables) == len(paths) + len(entries)
+    z = np.random.default_rng(1).uniform(0.0, 1.0, len(design.variables))
+    x = design.rounded(design.from_z(jnp.asarray(z)))
+    applied = design.apply(jnp.asarray(x))
+    design.write(x, tmp_path / "out.toml", header="test")
+    la, lb = _leaves(applied), _leaves(jaxsusp.load(tmp_path / "out.toml"))
+    assert len(la) == len(lb)
+    for a, b in zip(la, lb):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+    moved = sum(not np.array_equal(a, b) for a, b in zip(la, _leaves(model)))
+    assert moved >= len(paths), moved

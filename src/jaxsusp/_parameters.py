@@ -3,8 +3,9 @@
 Each entry says where a value lives in the config (``[spring] rate``), its unit and SI factor,
 and where it lives in the model (which elements, which field), so that the design variables
 (:mod:`jaxsusp._design`: checking a path, moving a model, writing an optimised config), the
-sensitivities (:func:`jaxsusp.design_variables`: every rate of a config) and the builder's unit
-factors agree. A new rate is one entry in :data:`RATES`.
+sensitivities (:func:`jaxsusp.design_variables`: every rate of a config) and the builder
+(:mod:`jaxsusp.templates._builder` reads every rate through :meth:`Rate.read` and every bushing
+rate with :data:`BUSHING_SI`) agree. A new rate is one entry in :data:`RATES`.
 
 Bushing rates and curves are addressed by pattern (``bushings.NAME.stiffness.x``,
 ``bushings.NAME.curve_rz``): :class:`BushingRate`, :class:`BushingCurve`.
@@ -22,6 +23,8 @@ from ._units import RATE_R, RATE_T
 
 AXES = ("x", "y", "z")
 BUSHING_AXES = ("x", "y", "z", "rx", "ry", "rz")
+# A bushing's rate vectors: config key -> (model field, SI factor of the config unit).
+BUSHING_SI = {"stiffness": ("k", RATE_T), "torsional": ("kt", RATE_R)}
 
 
 def replace_element(model, name: str, **fields):
@@ -72,6 +75,11 @@ class Rate:
             wheels = tuple(eqx.tree_at(lambda w: w.tyre_rate, w, v) for w in model.wheels)
             return eqx.tree_at(lambda m: m.wheels, model, wheels)
         raise ValueError(self.where)  # pragma: no cover - a registry entry gone wrong
+
+    def read(self, sec) -> float:
+        """The rate in SI from its config table `sec` (a :class:`jaxsusp.Section`; a
+        positive number is required, with the usual one-line error)."""
+        return sec.number(self.key, positive=True) * self.si
 
     def value(self, data: dict):
         """The config's value (config units), or None when it has none (or a curve instead)."""
@@ -167,7 +175,7 @@ class BushingRate:
         return f"curve_{'r' if self.field == 'torsional' else ''}{AXES[self.axis]}"
 
     def apply(self, model, x, sides=("L", "R")):
-        attr, si = ("k", RATE_T) if self.field == "stiffness" else ("kt", RATE_R)
+        attr, si = BUSHING_SI[self.field]
         for s in sides:
             e = model.element(f"{s}.{self.name}")
             model = replace_element(

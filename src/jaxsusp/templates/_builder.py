@@ -34,7 +34,8 @@ from .._model import (
     Wheel,
     least_aligned_axis,
 )
-from .._units import DEG, MM, RATE_R, RATE_T
+from .._parameters import BUSHING_SI, RATE_BY_PATH
+from .._units import DEG, MM
 
 # Default radial axes of a bushing (Bushing): local x up for an axis at least HORIZONTAL_FROM
 # deg from vertical, rearward within VERTICAL_WITHIN deg; a given reference direction must
@@ -158,8 +159,8 @@ class AxleBuilder:
                 )
             return
         assert b is not None  # an elastic bushing has its table (checked above)
-        k = np.asarray(b.vector("stiffness", positive=True)) * RATE_T
-        kt = np.asarray(b.vector("torsional", nonneg=True)) * RATE_R
+        k = np.asarray(b.vector("stiffness", positive=True)) * BUSHING_SI["stiffness"][1]
+        kt = np.asarray(b.vector("torsional", nonneg=True)) * BUSHING_SI["torsional"][1]
         curves: list[Curve | None] = []
         for n, ax in enumerate(("x", "y", "z", "rx", "ry", "rz")):
             key = f"curve_{ax}"
@@ -267,7 +268,7 @@ class AxleBuilder:
             xs, ys = sec.curve("curve", x_name="compression_mm", y_name="force_N")
             curve = Curve(jnp.asarray(xs) * MM, jnp.asarray(ys))
         else:
-            rate = sec.number("rate", positive=True) * RATE_T
+            rate = RATE_BY_PATH["spring.rate"].read(sec)
             if sec.has("preload") == sec.has("free_length"):
                 raise sec.error(None, "give exactly one of preload (N) or free_length (mm)")
             if sec.has("preload"):
@@ -310,7 +311,7 @@ class AxleBuilder:
                 xs, ys = sec.curve("curve", x_name="penetration_mm", y_name="force_N")
                 curve = Curve(jnp.asarray(xs) * MM, jnp.asarray(ys))
             else:
-                rate = sec.number("rate", positive=True) * RATE_T
+                rate = RATE_BY_PATH[f"{kind}_stop.rate"].read(sec)
             self.elements.append(
                 Stop(
                     name=self.k(f"{kind}_stop"),
@@ -415,7 +416,7 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
     camber = wsec.number("camber", default=0.0) * DEG
     tyre = None
     if wsec.has("tyre_vertical_rate"):
-        tyre = jnp.asarray(wsec.number("tyre_vertical_rate", positive=True) * RATE_T)
+        tyre = jnp.asarray(RATE_BY_PATH["wheel.tyre_vertical_rate"].read(wsec))
     wheels = tuple(
         Wheel(
             side=side,
@@ -470,8 +471,8 @@ def _steering(cfg: Section, rack: int) -> Steering:
         required=("pinion_ratio", "hardy_disc_rate", "torsion_bar_rate"),
     )
     p = sec.number("pinion_ratio", positive=True) * MM
-    hd = sec.number("hardy_disc_rate", positive=True) * RATE_R
-    tb = sec.number("torsion_bar_rate", positive=True) * RATE_R
+    hd = RATE_BY_PATH["steering.hardy_disc_rate"].read(sec)
+    tb = RATE_BY_PATH["steering.torsion_bar_rate"].read(sec)
     boost = None
     if sec.has("boost"):
         xs, ys = sec.curve("boost", x_name="torsion_bar_torque_Nm", y_name="assist_Nm")
@@ -495,7 +496,7 @@ def _arb(cfg: Section, b: AxleBuilder, spec: TemplateSpec):
     if sec is None:
         return
     sec.check_keys(("rate",), required=("rate",))
-    rate = sec.number("rate", positive=True) * RATE_R
+    rate = RATE_BY_PATH["arb.rate"].read(sec)
     for name in ("arb_link_lower", "arb_link_upper", "arb_pivot"):
         if f"L.{name}" not in b.points:
             raise ConfigError(f"{cfg.file}: [hardpoints] {name}: missing (required with [arb])")
