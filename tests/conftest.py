@@ -15,12 +15,6 @@ if _soft != resource.RLIM_INFINITY and _soft < _want:
 # heap-check messages to the terminal, not stderr, unless this is set (read when it reports).
 os.environ.setdefault("LIBC_FATAL_STDERR_", "1")
 
-# Four CPU devices, for the sharded DOE batches (tests/test_doe.py); everything else runs on
-# the first. Set before JAX starts a backend; the CLI subprocesses inherit it.
-_flag = "--xla_force_host_platform_device_count=4"
-if _flag not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + _flag).strip()
-
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
@@ -40,13 +34,117 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 
 
+# --------------------------------------------------------------------------- CPU devices
+#
+# The files in MULTI_DEVICE shard batches over several CPU devices (the DOE over 4, batched()
+# over 2); XLA makes them with --xla_force_host_platform_device_count, read when JAX starts its
+# backend, so once per process. Under pytest-xdist one worker (the first to start, or the
+# replacement of a crashed one) gets 4 devices and every file of MULTI_DEVICE; the others run
+# on one device. Without xdist the one process has 4. The flag is set in pytest_configure,
+# before anything starts a backend; the CLI subprocesses a test starts inherit it.
+
+MULTI_DEVICE = ("test_doe.py", "test_solver.py", "test_sweep_transforms.py")
+DEVICES = 4
+_device_node = []  # the controller's worker with DEVICES devices (at most one, alive)
+
+
+def pytest_configure(config):
+    n = getattr(config, "workerinput", {}).get("jaxsusp_cpu_devices", DEVICES)
+    flags = [
+        f
+        for f in os.environ.get("XLA_FLAGS", "").split()
+        if not f.startswith("--xla_force_host_platform_device_count=")
+    ]
+    os.environ["XLA_FLAGS"] = " ".join([*flags, f"--xla_force_host_platform_device_count={n}"])
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    if not _DeviceScheduling.usable():  # an xdist without the scheduler's hooks: 4 everywhere
+        return
+    many = not _device_node
+    if many:
+        _device_node.append(node)
+    node.workerinput["jaxsusp_cpu_devices"] = DEVICES if many else 1
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    if node in _device_node:  # its replacement (configured after this) gets the devices
+        _device_node.remove(node)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    if config.getvalue("dist") != "loadfile" or not _DeviceScheduling.usable():
+        return None
+    return _DeviceScheduling.make(config, log)
+
+
+class _DeviceScheduling:
+    """pytest-xdist's file-by-file scheduling (``--dist loadfile``), except that the files of
+    MULTI_DEVICE go to the worker with the devices. Uses the scheduler's internals (checked
+    by usable(); without them every worker gets 4 devices and xdist's own scheduling)."""
+
+    NEEDS = ("_assign_work_unit", "_reschedule", "_pending_of", "schedule")
+
+    @staticmethod
+    def usable() -> bool:
+        try:
+            from xdist.scheduler import LoadFileScheduling
+        except ImportError:
+            return False
+        return all(hasattr(LoadFileScheduling, a) for a in _DeviceScheduling.NEEDS)
+
+    @staticmethod
+    def make(config, log):
+        from xdist.scheduler import LoadFileScheduling
+
+        class Scheduling(LoadFileScheduling):
+            def _takes(self, node, scope) -> bool:
+                return Path(scope).name not in MULTI_DEVICE or node in _device_node
+
+            def schedule(self):
+                # The device worker first: xdist stops the last ones when files are fewer.
+                if self.collection is None:
+                    self.assigned_work = dict(
+                        sorted(self.assigned_work.items(), key=lambda kv: kv[0] not in _device_node)
+                    )
+                super().schedule()
+                self._release()
+
+            def _assign_work_unit(self, node):
+                scope = next((s for s in self.workqueue if self._takes(node, s)), None)
+                if scope is not None:
+                    self.workqueue.move_to_end(scope, last=False)
+                    super()._assign_work_unit(node)
+
+            def _reschedule(self, node):
+                super()._reschedule(node)
+                self._release()
+
+            def _release(self):
+                """Stop a worker that has finished and may take none of the files left."""
+                for n in self.nodes:
+                    if n.shutting_down or n not in self.registered_collections:
+                        continue
+                    if self._pending_of(self.assigned_work[n]):
+                        continue
+                    if not any(self._takes(n, s) for s in self.workqueue):
+                        n.shutdown()
+
+        return Scheduling(config, log)
+
+
 # Longest-running files first: pytest-xdist hands out files in collection order, and the
-# notebook run (several minutes in one process) must not be the last file to start.
-SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_doe.py", "test_chrono.py")
+# notebook run (several minutes in one process) must not be the last file to start. The
+# MULTI_DEVICE files lead, so that the device worker starts on them while the other worker
+# takes the notebooks.
+SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_chrono.py")
 
 
 def pytest_collection_modifyitems(items):
-    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    rank = {name: i for i, name in enumerate(MULTI_DEVICE + SLOW_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 

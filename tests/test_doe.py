@@ -1,9 +1,10 @@
 """The design of experiments: samplers, sharded batches, failed samples, resume, CLI.
 
-The suite runs with 4 CPU devices (``XLA_FLAGS=--xla_force_host_platform_device_count=4``, set
-in conftest). One small problem on the double wishbone (two 3-step load cases, five variables
-of every kind, three window targets) serves every test; the CLI runs in-process, so the
-compiled batches are shared (the evaluator keys them by config digest, devices and batch).
+This file runs in a process with 4 CPU devices (``--xla_force_host_platform_device_count=4``:
+conftest gives them to one worker and sends this file there). One small problem on the double
+wishbone (two 3-step load cases, five variables of every kind, three window targets) serves
+every test; the CLI runs in-process, so the compiled batches are shared (the evaluator keys
+them by config digest, devices and batch).
 """
 
 import csv
@@ -99,7 +100,7 @@ def config(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def setup(config):
-    assert jax.device_count() == 4, "conftest forces 4 CPU devices"
+    assert jax.device_count() == 4, "conftest gives this file's process 4 CPU devices"
     cfg, model, design, problem, _ = load_problem(config)
     # With curves, so that every test (and the CLI with --curves) shares one compilation.
     ev = _doe.Evaluator(problem, PER_DEVICE, curves=True)

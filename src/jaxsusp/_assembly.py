@@ -203,9 +203,9 @@ def assembled_reduced(model, poses: Poses, drivers, loads):
             if g.block is not None:
                 out, dF = g.block(Y)
             else:
-                c = Y.shape[1]
+                nc = Y.shape[1]
                 out, lin = jax.linearize(g.fn, Y)
-                seeds = jnp.broadcast_to(jnp.eye(c, dtype=Y.dtype)[:, None, :], (c,) + Y.shape)
+                seeds = jnp.broadcast_to(jnp.eye(nc, dtype=Y.dtype)[:, None, :], (nc,) + Y.shape)
                 dF = jnp.moveaxis(jax.vmap(lin)(seeds), 0, 2)  # (items, r, c)
             Tg = values[idx]  # (items, c, w)
             outs.append(out.ravel())

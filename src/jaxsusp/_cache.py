@@ -14,7 +14,7 @@ def enable():
         return
     import jax
 
-    if jax.config.jax_compilation_cache_dir:
+    if jax.config.jax_compilation_cache_dir:  # type: ignore[attr-defined]
         return  # already set (by the caller, or a test's conftest)
     path = os.environ.get("JAX_COMPILATION_CACHE_DIR") or str(
         Path.home() / ".cache" / "jaxsusp" / "xla"

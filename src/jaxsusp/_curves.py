@@ -44,10 +44,6 @@ class Curve(eqx.Module):
         curve equals one made from the scaled values, rounding included)."""
         return Curve(self.x, self.y * s)
 
-    def second_derivatives(self):
-        """Knot curvatures of the natural spline (computed when the curve was made)."""
-        return self.M
-
     def __call__(self, q):
         return _spline(self.x, self.C, q)
 
@@ -106,14 +102,15 @@ def natural_spline_curvatures(x, y):
     main = 2.0 * (h[:-1] + h[1:])
     off = h[1:-1]
     m = n - 2
-    cp, dp = [None] * m, [None] * m
+    cp: list = [None] * m
+    dp: list = [None] * m
     cp[0] = off[0] / main[0] if m > 1 else None
     dp[0] = rhs[0] / main[0]
     for k in range(1, m):
         den = main[k] - off[k - 1] * cp[k - 1]
         cp[k] = off[k] / den if k < m - 1 else None
         dp[k] = (rhs[k] - off[k - 1] * dp[k - 1]) / den
-    inner = [None] * m
+    inner: list = [None] * m
     inner[m - 1] = dp[m - 1]
     for k in range(m - 2, -1, -1):
         inner[k] = dp[k] - cp[k] * inner[k + 1]

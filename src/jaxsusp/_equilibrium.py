@@ -562,7 +562,7 @@ def _root(args, y0, factors, fresh, *, max_steps):
     factors (:func:`_root_jvp`)."""
     model = args[0]
     merit_w, tol_w = _row_weights(model)
-    sol = optx.root_find(
+    sol: optx.Solution = optx.root_find(
         _residual_reduced,
         DampedNewton(
             n_bodies=reduced.tree_of(model).n_free,

@@ -169,11 +169,6 @@ class BushingRate:
     def unit(self) -> str:
         return "N/mm" if self.field == "stiffness" else "N*mm/deg"
 
-    @property
-    def curve_key(self) -> str:
-        """The bushing's curve key that would replace this rate."""
-        return f"curve_{'r' if self.field == 'torsional' else ''}{AXES[self.axis]}"
-
     def apply(self, model, x, sides=("L", "R")):
         attr, si = BUSHING_SI[self.field]
         for s in sides:

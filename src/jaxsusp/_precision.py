@@ -21,7 +21,7 @@ class Float64Error(RuntimeError):
 
 
 def require_float64():
-    if not jax.config.jax_enable_x64:
+    if not jax.config.jax_enable_x64:  # type: ignore[attr-defined]
         raise Float64Error(MESSAGE)
 
 

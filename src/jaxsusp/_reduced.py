@@ -115,10 +115,6 @@ class Tree:
     follows: tuple = ()  # per body: the body a prismatic body slides on, else None
 
     @property
-    def n_roots(self) -> int:
-        return len(self.roots)
-
-    @property
     def free(self) -> tuple:
         """The bodies with three rotation unknowns (the first ``3 n_free`` unknowns)."""
         return tuple(b for b in range(self.nb) if self.mode[b] == "free")

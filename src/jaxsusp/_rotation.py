@@ -110,8 +110,3 @@ def log_so3(R: Float[Array, "3 3"]) -> Float[Array, "3"]:
     # asin(s)/s = 1 + s^2/6 + 3 s^4/40 + ...
     ratio_small = 1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0
     return a * jnp.where(s2 < _SMALL2, ratio_small, ratio_big)
-
-
-def mirror_point(p):
-    """Mirror image in the vehicle centre plane (y -> -y)."""
-    return p * jnp.array([1.0, -1.0, 1.0])

@@ -252,7 +252,7 @@ class DampedNewton(optx.AbstractRootFinder):
             factors=jax.lax.stop_gradient(prev),
             seeded=seeded,
             step_size=jnp.array(1.0, f_struct.dtype),
-            result=optx.RESULTS.successful,
+            result=optx.RESULTS.successful,  # type: ignore[arg-type]
             steps=jnp.array(0),
             newton=jnp.array(0),
             chords=jnp.array(0),
@@ -328,7 +328,7 @@ class DampedNewton(optx.AbstractRootFinder):
         one = jnp.array(1.0, y.dtype)
         inf = jnp.array(jnp.inf, y.dtype)
         zero = jnp.array(0)
-        init = (zero, first, jnp.array(False), one, (y, fx, m0), (y, fx, inf, one), zero)
+        init: tuple = (zero, first, jnp.array(False), one, (y, fx, m0), (y, fx, inf, one), zero)
         init += (jnp.array(True), diff, solved, m0, diff)
         final = jax.lax.while_loop(lambda c: c[7], body, init)
         (new_y, f_new, _), step, n_chords, solved = final[4], final[5][3], final[6], final[9]

@@ -71,10 +71,9 @@ def _parser():
 class Progress(Bar):
     """Samples done, samples/s and failures: redrawn on a terminal, else a line per batch."""
 
-    def __init__(self, total: int, done: int):
+    def __init__(self, total: int):
         super().__init__()
         self.total = max(total, 1)
-        self.start_done = done
         self.first: tuple[float, int] | None = None
 
     def __call__(self, done: int, failed: int, batch_s: float):
@@ -303,7 +302,7 @@ def main(argv=None) -> int:
             n_done = 0
         if n_done < settings.samples:
             print("compiling the batched sweeps (cached for later runs) ...", flush=True)
-        bar = Progress(settings.samples, n_done)
+        bar = Progress(settings.samples)
         count = run_study(study, problem, design, ev, z, progress=bar, writer=writer)
     except KeyboardInterrupt:
         interrupted = True
