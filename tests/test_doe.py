@@ -366,6 +366,57 @@ def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, caps
     assert json.loads((out / "study.json").read_text()) == meta
 
 
+@pytest.mark.slow
+def test_two_processes_write_the_rows_of_one(config, setup, tmp_path):
+    """``jax.distributed``: two DOE processes with two CPU devices each (four in the mesh,
+    gloo collectives), as the README's worked example runs them, write exactly the rows of
+    the same study run here in one process on four devices. Process 1 has no output folder
+    of its own: process 0 gathers and writes."""
+    import socket
+
+    from jaxsusp.cli import doe as cli
+
+    one = tmp_path / "one"
+    argv = [str(config), "--samples", str(N), "--batch", str(PER_DEVICE), "--curves"]
+    assert cli.main([*argv, "--out", str(one)]) == 0
+    with socket.socket() as sock:  # a free port for the coordinator
+        sock.bind(("localhost", 0))
+        port = sock.getsockname()[1]
+    env = {**os.environ, "JAXSUSP_NO_CACHE": "1"}
+    env["XLA_FLAGS"] = " ".join(
+        f for f in env.get("XLA_FLAGS", "").split() if "device_count" not in f
+    )
+    two = tmp_path / "two"
+    cmd = [sys.executable, "-m", "jaxsusp.doe", *argv, "--cpu-devices", "2", "--out", str(two)]
+    cmd += ["--coordinator", f"localhost:{port}", "--num-processes", "2", "--process-id"]
+    procs = [
+        subprocess.Popen(
+            [*cmd, str(i)],
+            env=env,
+            cwd=tmp_path,
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        for i in (1, 0)
+    ]
+    outs = []
+    try:
+        for p in procs:
+            outs.append(p.communicate(timeout=900))
+    finally:
+        for p in procs:
+            p.kill()
+    for p, (_, err) in zip(procs, outs):
+        assert p.returncode == 0, err[-2000:]
+    assert "on 4 cpu device(s) in 2 processes" in outs[1][0], outs[1][0]
+    assert (one / "results.csv").read_text() == (two / "results.csv").read_text()
+    a, b = np.load(one / "curves.npz"), np.load(two / "curves.npz")
+    assert sorted(a) == sorted(b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+
+
 def test_cli_bad_input_is_one_line(config, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(config.read_text() + '\n[doe]\nsamples = 64\nmethod = "halton"\n')

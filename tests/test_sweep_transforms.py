@@ -94,3 +94,26 @@ def test_chunked_sweep_equals_one_piece(model):
                 np.asarray(pieces.values[group][key]), np.asarray(v), rtol=1e-8, atol=1e-8
             )
     np.testing.assert_allclose(np.asarray(pieces.C), np.asarray(whole.C), rtol=1e-8, atol=1e-14)
+
+
+def test_multipliers_off_leaves_out_only_the_eliminated_joint_forces(model):
+    """``continuation(..., multipliers=False)`` (what the optimiser, the DOE and the
+    sensitivities run) gives the same values, C and poses; only the multipliers of the
+    joints the reduced coordinates eliminate are left at zero."""
+    from jaxsusp._continuation import continuation
+    from jaxsusp._equilibrium import _equation_index
+
+    d, lo, base = CASE.arrays()
+    full = continuation(model, d, lo, base)
+    part = continuation(model, d, lo, base, multipliers=False)
+    assert bool(jnp.all(full.converged)) and bool(jnp.all(part.converged))
+    for a, b in zip(
+        jax.tree_util.tree_leaves((full.values, full.C, full.states.poses)),
+        jax.tree_util.tree_leaves((part.values, part.C, part.states.poses)),
+    ):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-12, atol=1e-12)
+    kept, elim = _equation_index(model)
+    lam_f, lam_p = np.asarray(full.states.lam), np.asarray(part.states.lam)
+    np.testing.assert_allclose(lam_p[:, kept], lam_f[:, kept], rtol=1e-12, atol=1e-9)
+    assert np.all(lam_p[:, np.asarray(elim).ravel()] == 0.0)
+    assert np.abs(lam_f[:, np.asarray(elim).ravel()]).max() > 100.0  # braking: kN in the balls

@@ -13,8 +13,8 @@ compiled once whatever the number of cases. Each case runs
   (the tangent predictor), and each with its compliance matrix from those same factors.
 
 After the scan, as one batch over every step row: the derivative of C, the multipliers of the
-eliminated joints, the characteristic values (:func:`jaxsusp.characteristics`) and the
-Ackermann output. Everything is jit-able, vmap-able over designs and differentiable end to end.
+eliminated joints (unless ``multipliers=False``), the characteristic values
+(:func:`jaxsusp.characteristics`) and the Ackermann output. Everything is jit-able, vmap-able over designs and differentiable end to end.
 
 :func:`run` solves a :class:`~jaxsusp.LoadCase` (optionally in fixed-size pieces, one
 compilation for every case), :func:`sweep` a list of wheel and rack travels.
@@ -162,17 +162,31 @@ def _is_array(x):
 
 
 @eqx.filter_jit
-def _kernel(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int):
+def _kernel(
+    model: Model,
+    drivers: Drivers,
+    loads: Loads,
+    base_loads: Loads,
+    max_steps: int,
+    multipliers: bool = True,
+):
     """:func:`continuation`, compiled: one case (a step axis) or several (a case axis first)."""
     if drivers.steer.ndim == 2:
-        return _cases(model, drivers, loads, base_loads, max_steps)
+        return _cases(model, drivers, loads, base_loads, max_steps, multipliers)
     one = lambda x: x[None] if _is_array(x) else x  # noqa: E731
     d, lo, base = jax.tree_util.tree_map(one, (drivers, loads, base_loads))
-    res = _cases(model, d, lo, base, max_steps)
+    res = _cases(model, d, lo, base, max_steps, multipliers)
     return jax.tree_util.tree_map(lambda x: x[0] if _is_array(x) else x, res)
 
 
-def _cases(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int):
+def _cases(
+    model: Model,
+    drivers: Drivers,
+    loads: Loads,
+    base_loads: Loads,
+    max_steps: int,
+    multipliers: bool,
+):
     """The continuation of inputs with a leading case axis ``(cases, steps, ...)``."""
     nc, n = drivers.steer.shape
     frac, phase, nr = _ramp_rows(n)
@@ -221,7 +235,8 @@ def _cases(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_
     flat = lambda x: x[:, nr:].reshape((nc * n,) + x.shape[2:]) if _is_array(x) else x  # noqa: E731
     states, facs, C = jax.tree_util.tree_map(flat, out)
     C = _with_derivative(C, model, states, facs)
-    states = jax.vmap(lambda st: complete_multipliers(model, st))(states)
+    if multipliers:
+        states = jax.vmap(lambda st: complete_multipliers(model, st))(states)
     cv = _row_values(model, states, C)
     cases = lambda x: x.reshape((nc, n) + x.shape[1:]) if _is_array(x) else x  # noqa: E731
     cv, C, states = jax.tree_util.tree_map(cases, (cv, C, states))
@@ -230,7 +245,13 @@ def _cases(model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_
 
 
 def continuation(
-    model: Model, drivers: Drivers, loads: Loads, base_loads: Loads, max_steps: int = 64
+    model: Model,
+    drivers: Drivers,
+    loads: Loads,
+    base_loads: Loads,
+    max_steps: int = 64,
+    *,
+    multipliers: bool = True,
 ) -> SweepResult:
     """Solve operating points by continuation from the design state; see the module doc.
 
@@ -242,6 +263,12 @@ def continuation(
       (:func:`jaxsusp.stacked`).
     - `base_loads`: the constant base :class:`Loads` (per case, with a case axis).
     - `max_steps`: Newton steps per operating point.
+    - `multipliers`: recover the multipliers of the joints the reduced coordinates eliminate
+      (the ball joints of the tree, and the joints of the one-unknown bodies), so that
+      ``states.lam`` holds every joint's force. With ``False`` their entries of ``lam`` are
+      zero and the rest is unchanged; the recovery (a second pass through the generalized
+      forces at every step) is then not traced at all: what the optimiser, the DOE and the
+      sensitivities do, which read no joint force.
 
     **Returns:** a :class:`SweepResult` with the inputs' leading axes. Does not raise on a
     point that does not converge (see :attr:`SweepResult.converged`; :func:`run` raises).
@@ -252,7 +279,7 @@ def continuation(
             "drivers need a leading step axis, or a case axis and a step axis; got steer of "
             f"shape {jnp.shape(drivers.steer)}"
         )
-    return _kernel(model, drivers, loads, base_loads, max_steps)
+    return _kernel(model, drivers, loads, base_loads, max_steps, multipliers)
 
 
 def _check(model, res: SweepResult, name: str, n: int):

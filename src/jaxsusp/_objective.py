@@ -405,7 +405,7 @@ class Problem(eqx.Module):
 
     def sweeps(self, model):
         d, lo, base = self.arrays
-        return continuation(model, d, lo, base, 64)
+        return continuation(model, d, lo, base, 64, multipliers=False)
 
     def objective(self, z, params, curves=False, plain_linalg=False):
         """Objective and its parts at `z` (see the module doc); with `curves`, ``aux["curves"]``

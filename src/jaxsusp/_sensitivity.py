@@ -148,7 +148,7 @@ def _lookup(values: dict, side: str, key: str):
 
 def _outputs(design: Design, keys: tuple, side: str, x, arrays):
     drivers, loads, base = arrays
-    res = continuation(design.apply(x), drivers, loads, base, 64)
+    res = continuation(design.apply(x), drivers, loads, base, 64, multipliers=False)
     out = jnp.stack([_lookup(res.values, side, k) for k in keys])
     return out, (out, res.converged)
 
