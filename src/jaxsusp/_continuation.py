@@ -14,7 +14,8 @@ compiled once whatever the number of cases. Each case runs
 
 After the scan, as one batch over every step row: the derivative of C, the multipliers of the
 eliminated joints (unless ``multipliers=False``), the characteristic values
-(:func:`jaxsusp.characteristics`) and the Ackermann output. Everything is jit-able, vmap-able over designs and differentiable end to end.
+(:func:`jaxsusp.characteristics`) and the Ackermann output. Everything is jit-able,
+vmap-able over designs and differentiable end to end.
 
 :func:`run` solves a :class:`~jaxsusp.LoadCase` (optionally in fixed-size pieces, one
 compilation for every case), :func:`sweep` a list of wheel and rack travels.
