@@ -60,7 +60,8 @@ def pytest_configure(config):
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_configure_node(node):
-    if not _DeviceScheduling.usable():  # an xdist without the scheduler's hooks: 4 everywhere
+    # Another --dist, or an xdist without the scheduler's methods: 4 devices everywhere.
+    if node.config.getvalue("dist") != "loadfile" or not _DeviceScheduling.usable():
         return
     many = not _device_node
     if many:
