@@ -389,27 +389,25 @@ def test_two_processes_write_the_rows_of_one(config, setup, tmp_path):
     two = tmp_path / "two"
     cmd = [sys.executable, "-m", "jaxsusp.doe", *argv, "--cpu-devices", "2", "--out", str(two)]
     cmd += ["--coordinator", f"localhost:{port}", "--num-processes", "2", "--process-id"]
-    procs = [
-        subprocess.Popen(
-            [*cmd, str(i)],
-            env=env,
-            cwd=tmp_path,
-            text=True,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-        )
-        for i in (1, 0)
-    ]
-    outs = []
+    # Output to files, not pipes: a process blocked on a full pipe would stall the other one
+    # in the collectives while this test waits on it.
+    logs = [(tmp_path / f"p{i}.out", tmp_path / f"p{i}.err") for i in (1, 0)]
+    procs = []
     try:
+        for i, (out, err) in zip((1, 0), logs):
+            with open(out, "w") as fo, open(err, "w") as fe:
+                procs.append(
+                    subprocess.Popen([*cmd, str(i)], env=env, cwd=tmp_path, stdout=fo, stderr=fe)
+                )
         for p in procs:
-            outs.append(p.communicate(timeout=900))
+            p.wait(timeout=900)
     finally:
         for p in procs:
             p.kill()
-    for p, (_, err) in zip(procs, outs):
-        assert p.returncode == 0, err[-2000:]
-    assert "on 4 cpu device(s) in 2 processes" in outs[1][0], outs[1][0]
+    for p, (_, err) in zip(procs, logs):
+        assert p.returncode == 0, err.read_text()[-2000:]
+    out0 = logs[1][0].read_text()  # process 0's
+    assert "on 4 cpu device(s) in 2 processes" in out0, out0
     assert (one / "results.csv").read_text() == (two / "results.csv").read_text()
     a, b = np.load(one / "curves.npz"), np.load(two / "curves.npz")
     assert sorted(a) == sorted(b)
