@@ -346,6 +346,20 @@ def test_cli_ctrl_c_writes_the_best_design_and_resume_finishes(
     ref = design.apply(jnp.asarray(design.rounded(design.from_z(state["best"]["z"]))))
     for k in ref.points:
         np.testing.assert_allclose(m.points[k], ref.points[k], atol=1e-12)
+    # The Quick start's command run twice (no --out): the second run writes beside the
+    # first, says where, and changes nothing of the first.
+    monkeypatch.chdir(tmp_path)
+    argv = [str(problem_file), "--iterations", "1", "--no-plots"]
+    assert cli.main(argv) in (0, 1)
+    first = tmp_path / "optimize" / problem_file.stem
+    files = {f: f.read_bytes() for f in first.iterdir()}
+    capsys.readouterr()
+    assert cli.main(argv) in (0, 1)
+    said = capsys.readouterr().out
+    rel = f"optimize/{problem_file.stem}"
+    assert f"{rel} holds an earlier run; this one writes to {rel}-2/" in said, said
+    assert {f: f.read_bytes() for f in first.iterdir()} == files
+    assert (first.parent / f"{problem_file.stem}-2" / "summary.md").is_file()
 
 
 def test_cli_bad_config_is_one_line(tmp_path):

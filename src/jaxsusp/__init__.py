@@ -31,8 +31,10 @@ _API = {
     "compliance_matrix": "._compliance",
     "mirrored": "._compliance",
     "ConfigError": "._config",
+    "InputError": "._config",
     "Float64Error": "._precision",
     "OUTPUTS": "._outputs",
+    "PlausibilityWarning": "._plausibility",
     "Drivers": "._inputs",
     "EquilibriumError": "._equilibrium",
     "Loads": "._inputs",
@@ -70,6 +72,7 @@ if TYPE_CHECKING:
     from ._compliance import compliance_matrix as compliance_matrix
     from ._compliance import mirrored as mirrored
     from ._config import ConfigError as ConfigError
+    from ._config import InputError as InputError
     from ._continuation import SweepResult as SweepResult
     from ._continuation import continuation as continuation
     from ._continuation import run as run
@@ -91,6 +94,7 @@ if TYPE_CHECKING:
     from ._optimize import Optimizer as Optimizer
     from ._outputs import OUTPUTS as OUTPUTS
     from ._outputs import SIDE_KEYS as SIDE_KEYS
+    from ._plausibility import PlausibilityWarning as PlausibilityWarning
     from ._plots import kc_figure as kc_figure
     from ._plots import targets_figure as targets_figure
     from ._precision import Float64Error as Float64Error

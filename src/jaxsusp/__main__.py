@@ -1,8 +1,7 @@
 """``python -m jaxsusp <command> ...``: see :mod:`jaxsusp.cli`."""
 
-import sys
-
 from jaxsusp.cli import main
+from jaxsusp.cli._common import run_command
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -39,7 +39,7 @@ import math
 import warnings
 from pathlib import Path
 
-from ._config import ConfigError
+from ._config import ConfigError, read_text
 
 DEFAULT_LOADED_RADIUS_MM = 300.0
 DEFAULT_PINION_RATIO_MM = 50.0
@@ -131,12 +131,13 @@ def read_json(path) -> dict:
     """A Chrono JSON file as a dict (comments and trailing commas tolerated)."""
     path = Path(path)
     file = str(path)
-    if not path.is_file():
-        raise ConfigError(f"{file}: no such file")
+    text = read_text(path, "JSON")  # a ConfigError for a missing, binary, non-UTF-8 ... file
     try:
-        data = json.loads(strip_json(path.read_text(encoding="utf-8")))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        data = json.loads(strip_json(text))
+    except json.JSONDecodeError as exc:
         raise ConfigError(f"{file}: not valid JSON: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{file}: not valid JSON: nested too deeply") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{file}: expected a JSON object at the top level")
     return data

@@ -31,6 +31,7 @@ import optimistix as optx
 
 from ._characteristics import ackermann, caster_slopes, characteristics, reference_toe
 from ._compliance import N_EXTRA, compliance_from_factors
+from ._config import InputError, shown
 from ._equilibrium import (
     Drivers,
     EquilibriumError,
@@ -296,18 +297,62 @@ def continuation(
     return _kernel(model, drivers, loads, base_loads, max_steps, multipliers)
 
 
-def _check(model, res: SweepResult, name: str, n: int):
+def _check(model, res: SweepResult, name: str, n: int, inputs=None):
+    """Raise :class:`EquilibriumError` at the first step that did not converge. `inputs`:
+    the case's ``(drivers, loads, base_loads)`` (leading step axis), for the diagnosis of an
+    elastic axle: the same step solved with the kinematic axle tells a geometry that does not
+    assemble from an elastic solve that did not converge
+    (:func:`jaxsusp._plausibility.explain_failure`)."""
     ok = np.asarray(res.converged)
     if not bool(np.all(ok)):
         k = int(np.argmin(ok))
         st = jax.tree_util.tree_map(lambda x: x[k] if eqx.is_array(x) else x, res.states)
-        raise EquilibriumError(
-            f"{name}, step {k + 1} of {n}: " + failure_message(st) + "; " + diagnose(model, st)
-        )
+        msg = f"{name}, step {k + 1} of {n}: " + failure_message(st) + "; " + diagnose(model, st)
+        if inputs is not None:
+            from ._plausibility import explain_failure
+
+            d, lo, base = inputs
+            one = lambda x: x[k] if eqx.is_array(x) else x  # noqa: E731
+            d, lo = jax.tree_util.tree_map(one, (d, lo))
+            try:
+                why = explain_failure(model, d, lo, base)
+            except Exception:  # (the diagnosis must not hide the failure it explains)
+                why = None
+            if why is not None:
+                msg += "; " + why
+        raise EquilibriumError(msg)
 
 
 def _traced(x) -> bool:
     return isinstance(x, jax.core.Tracer)
+
+
+def _check_model(who: str, model):
+    if not isinstance(model, Model):
+        hint = " (load it first: model = jaxsusp.load(path))" if isinstance(model, str) else ""
+        raise InputError(
+            f"{who}: model: expected a jaxsusp.Model, got {type(model).__name__}{hint}"
+        )
+
+
+def _steps_array(who: str, name: str, value, ndims: tuple, what: str):
+    """`value` as a float array of `ndims` dimensions (shape only for JAX arrays, finite
+    numbers too for Python and NumPy inputs), or an :class:`InputError`."""
+    a: jax.Array | np.ndarray
+    if isinstance(value, jax.Array):
+        a = value
+    else:
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{who}: {name}: expected {what}, got {shown(value)}") from None
+        if a.dtype.kind not in "iuf" or a.dtype == np.bool_:
+            raise InputError(f"{who}: {name}: expected {what}, got {shown(value)}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{who}: {name}: expected finite numbers, got {shown(value)}")
+    if a.ndim not in ndims:
+        raise InputError(f"{who}: {name}: expected {what}, got shape {tuple(a.shape)}")
+    return jnp.asarray(a, float)
 
 
 def run(
@@ -333,6 +378,12 @@ def run(
     does not depend on the path to it, so the result equals the unchunked one to the solver's
     tolerance.
     """
+    _check_model("jaxsusp.run", model)
+    if not isinstance(case, LoadCase):
+        raise InputError(
+            f"jaxsusp.run: case: expected a jaxsusp.LoadCase (jaxsusp.loadcase(...) or "
+            f"jaxsusp.load_loadcases(config)), got {type(case).__name__}"
+        )
     if case.type == ROLL:
         return _run_roll(model, case, max_steps, throw, progress)
     drivers, loads, base = case.arrays()
@@ -344,12 +395,17 @@ def run(
         for a in range(0, n, chunk):
             idx = np.minimum(np.arange(a, a + chunk), n - 1)
             d, lo = jax.tree_util.tree_map(lambda x, i=idx: x[i], (drivers, loads))
-            pieces.append(continuation(model, d, lo, base, max_steps))
+            piece = continuation(model, d, lo, base, max_steps)
+            pieces.append(piece)
+            if throw and not _traced(piece.C) and not bool(np.all(piece.converged)):
+                break  # reported below; the progress does not count the failed piece
             if progress is not None:
                 progress(min(a + chunk, n), n)
         res = jax.tree_util.tree_map(
             lambda *xs: jnp.concatenate(xs)[:n] if eqx.is_array(xs[0]) else xs[0], *pieces
         )
+        if throw and not _traced(res.C) and not bool(np.all(res.converged)):
+            _check(model, res, f"load case '{case.name}'", case.n, (drivers, loads, base))
         # The slopes along the sweep, over the whole of it (a piece alone has no neighbours
         # across its ends).
         one = lambda x: x[None]  # noqa: E731
@@ -357,7 +413,10 @@ def run(
         for side, v in caster_slopes(model, values, jax.tree_util.tree_map(one, drivers)).items():
             res.values[side].update({k: x[0] for k, x in v.items()})
     if throw and not _traced(res.C):
-        _check(model, res, f"load case '{case.name}'", case.n)
+        _check(model, res, f"load case '{case.name}'", case.n, (drivers, loads, base))
+        from ._plausibility import check_results
+
+        check_results(model, case, res)
     return res
 
 
@@ -416,7 +475,7 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> Sweep
     for side, v in slopes.items():
         res.values[side].update({k: x[0] for k, x in v.items()})
     if throw and not _traced(res.C):
-        _check(model, res, f"load case '{case.name}'", n)
+        _check(model, res, f"load case '{case.name}'", n, (d, loads, base))
         total = np.asarray(full.states.vertical_force).sum(-1)
         err = np.abs(total[1:] - total[0])
         k = int(np.argmax(err))
@@ -427,6 +486,9 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> Sweep
                 f"after {ROLL_ITERATIONS} Newton iterations on the wheel heights (the ride "
                 "rates change too fast over the step: a stop or a tyre lifting off?)"
             )
+        from ._plausibility import check_results
+
+        check_results(model, case, res)
     return res
 
 
@@ -452,17 +514,43 @@ def sweep(
 
     **Returns:** a :class:`SweepResult`. For the standard load cases see :func:`run`.
     """
-    wt = jnp.asarray(wheel_travel, float)
+    who = "jaxsusp.sweep"
+    _check_model(who, model)
+    wt = _steps_array(
+        who, "wheel_travel", wheel_travel, (1, 2), "(n,) parallel or (n, 2) left/right travel (mm)"
+    )
     if wt.ndim == 1:
         wt = jnp.stack([wt, wt], axis=1)
     n = wt.shape[0]
-    rt = (
-        jnp.zeros(n)
-        if rack_travel is None
-        else jnp.broadcast_to(jnp.asarray(rack_travel, float), (n,))
-    )
+    if n < 1 or wt.shape[1] != 2:
+        raise InputError(
+            f"{who}: wheel_travel: expected (n,) or (n, 2) with n >= 1 steps, got shape "
+            f"{tuple(wt.shape)}"
+        )
+    if rack_travel is None:
+        rt = jnp.zeros(n)
+    else:
+        rt = _steps_array(who, "rack_travel", rack_travel, (0, 1), f"a number or ({n},) (mm)")
+        if rt.ndim == 1 and rt.shape[0] != n:
+            raise InputError(
+                f"{who}: rack_travel: expected one value per step of wheel_travel ({n},), got "
+                f"shape {tuple(rt.shape)}"
+            )
+        rt = jnp.broadcast_to(rt, (n,))
     if loads is None:
         loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), Loads())
+    elif not isinstance(loads, Loads):
+        raise InputError(f"{who}: loads: expected a jaxsusp.Loads, got {type(loads).__name__}")
+    else:
+        for f in ("contact_force", "center_force", "center_moment", "rack_force"):
+            shape = tuple(getattr(loads, f).shape)
+            if shape[:1] != (n,) or len(shape) != (1 if f == "rack_force" else 3):
+                raise InputError(
+                    f"{who}: loads: every array needs a leading step axis of {n} (one row per "
+                    f"step of wheel_travel); {f} has shape {shape}"
+                )
+    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1:
+        raise InputError(f"{who}: max_steps: expected an integer >= 1, got {max_steps!r}")
     drivers = jax.vmap(lambda w, r: Drivers(w, r))(wt, rt)
     res = continuation(model, drivers, loads, Loads(), max_steps)
     if throw and not _traced(res.C):

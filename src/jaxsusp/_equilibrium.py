@@ -706,13 +706,15 @@ def failure_message(state: State) -> str:
     return (
         f"equilibrium did not converge at {where}, "
         f"{what} {st:g} {unit}: max scaled residual {float(state.residual):.3g} after "
-        f"{int(state.steps)} Newton steps ({outcome or 'diverged'}). "
-        "The axle may not assemble here (a link at a dead point or out of reach)."
+        f"{int(state.steps)} Newton steps ({outcome or 'diverged'})"
     )
 
 
 def diagnose(model: Model, state: State) -> str:
-    """Where a failed state is worst: the most violated joint, or the worst force balance."""
+    """Where a failed state is worst: the most violated joint (the axle may not assemble
+    there), or the worst force balance (with the axle's largest rate where float64 cannot
+    resolve it). :func:`jaxsusp._plausibility.explain_failure` tells the two causes apart
+    for an elastic axle in a load case."""
     from ._model import Distance, Inline, Spherical
 
     nq = 6 * model.n_bodies
@@ -743,7 +745,9 @@ def diagnose(model: Model, state: State) -> str:
         pts = ", ".join(k.split(".", 1)[-1] for k in keys)
         return (
             f"largest joint violation {float(g[k]) * 1e3:.3g} mm at the {side} "
-            f"'{name.split('.', 1)[-1]}' joint" + (f" (hardpoints {pts})" if pts else "")
+            f"'{name.split('.', 1)[-1]}' joint"
+            + (f" (hardpoints {pts})" if pts else "")
+            + ": the axle may not assemble here (a link at a dead point or out of reach)"
         )
     f = jnp.abs(Q.reshape(-1, 6)).max(axis=1)
     b = int(jnp.argmax(f))

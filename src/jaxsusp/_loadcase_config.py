@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._config import ConfigError, Section
+from ._config import ConfigError, InputError, Section
 from ._loadcases import (
     FORCE_TYPES,
     LOAD_KEYS,
+    MAX_STEPS,
     OPPOSED_TYPES,
     SIDES,
     TRAVEL_TYPES,
@@ -58,7 +59,8 @@ def parse_case(sec: Section) -> LoadCase:
     name = sec.string("name")
     if not name.replace("_", "").replace("-", "").isalnum():
         raise sec.error("name", f"use letters, digits, '_' or '-' (a file name), got {name!r}")
-    sec.path = f"[[loadcase]] '{name}'"
+    kind = sec.path.split(" ")[0]  # [[loadcase]] or [[optimize.loadcase]]
+    sec.path = f"{kind} '{name}'"
     typ = sec.string("type", choices=TYPES)
     if sec.has("values"):
         if sec.has("range"):
@@ -66,6 +68,8 @@ def parse_case(sec: Section) -> LoadCase:
         v = sec.data["values"]
         if not isinstance(v, list) or len(v) < 2:
             raise sec.error("values", f"expected a list of at least 2 numbers, got {v!r}")
+        if len(v) > MAX_STEPS:
+            raise sec.error("values", f"at most {MAX_STEPS} steps, got {len(v)}")
         values = tuple(sec.vector("values", len(v)))
     else:
         if not sec.has("range"):
@@ -74,8 +78,8 @@ def parse_case(sec: Section) -> LoadCase:
         if a == b:
             raise sec.error("range", f"start and stop are equal ({a:g})")
         steps = sec.data.get("steps", 21)
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 2:
-            raise sec.error("steps", f"expected an integer >= 2, got {steps!r}")
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 2 <= steps <= MAX_STEPS:
+            raise sec.error("steps", f"expected an integer >= 2 and <= {MAX_STEPS}, got {steps!r}")
         values = tuple(np.linspace(a, b, steps).tolist())
     if typ == "roll_vertical_force" and not all(abs(v) < 30.0 for v in values):
         key = "values" if sec.has("values") else "range"
@@ -123,7 +127,10 @@ def parse_case(sec: Section) -> LoadCase:
     lsec = sec.table("loads")
     if lsec is not None:
         loads = _parse_loads(lsec)
-    return LoadCase(name, typ, values, side, wt, steering, steer, wheels, loads)
+    try:
+        return LoadCase(name, typ, values, side, wt, steering, steer, wheels, loads)
+    except InputError as exc:  # what the checks above let through
+        raise sec.error(None, str(exc)) from None
 
 
 def _parse_loads(sec: Section) -> tuple:

@@ -37,6 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._config import InputError, _close_match, shown
 from ._inputs import Drivers, Loads
 
 TRAVEL_TYPES = ("parallel_travel", "opposite_travel", "single_travel", "roll_vertical_force")
@@ -63,6 +64,52 @@ OPPOSED_LABELS = {
     "aligning_torque": "opposed aligning torque, left +z [N·m]",
 }
 LOAD_KEYS = ("contact_force", "center_force", "center_moment")
+# The most steps of one load case (loadcase(), [[loadcase]] steps and values, --steps): more
+# is a typing slip (each step is a Newton solve and an 18 x 18 matrix in the results).
+MAX_STEPS = 10_000
+
+
+def _real(owner: str, name: str, v) -> float:
+    """`v` as a finite float, or an :class:`InputError` naming `owner` and `name`. Python and
+    NumPy numbers and concrete 0-d arrays are numbers; a traced value is refused (load cases
+    are static data)."""
+    if isinstance(v, jax.core.Tracer):
+        raise InputError(
+            f"{owner}: {name}: expected a concrete number, got a traced value (a load case is "
+            "static data: build it outside jit/vmap)"
+        )
+    ok = isinstance(v, (int, float, np.integer, np.floating)) or (
+        getattr(v, "shape", None) == ()
+        and getattr(getattr(v, "dtype", None), "kind", "") in ("i", "u", "f")
+    )
+    if isinstance(v, (bool, np.bool_)) or not ok:
+        raise InputError(f"{owner}: {name}: expected a number, got {shown(v)}")
+    f = float(v)
+    if not np.isfinite(f):
+        raise InputError(f"{owner}: {name}: expected a finite number, got {f!r}")
+    return f
+
+
+def _choice(owner: str, name: str, v, choices) -> str:
+    if isinstance(v, str) and v in choices:
+        return v
+    hint = _close_match(v, choices) if isinstance(v, str) else None
+    raise InputError(
+        f"{owner}: {name}: unknown {name} {shown(v)}"
+        + (f" (did you mean {hint!r}?)" if hint else "")
+        + f"; expected one of {', '.join(choices)}"
+    )
+
+
+def check_steps(owner: str, name: str, steps) -> int:
+    """`steps` as an int in 2 .. :data:`MAX_STEPS`, or an :class:`InputError`."""
+    if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, (int, np.integer)):
+        raise InputError(
+            f"{owner}: {name}: expected an integer from 2 to {MAX_STEPS}, got {shown(steps)}"
+        )
+    if not 2 <= steps <= MAX_STEPS:
+        raise InputError(f"{owner}: {name}: expected an integer from 2 to {MAX_STEPS}, got {steps}")
+    return int(steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,21 +145,37 @@ class LoadCase:
     loads: tuple = ()  # ((key, value), ...), hashable
 
     def __post_init__(self):
-        if self.type not in TYPES:
-            raise ValueError(f"load case {self.name!r}: unknown type {self.type!r}")
-        if self.side not in SIDES:
-            raise ValueError(f"load case {self.name!r}: side must be one of {SIDES}")
+        # Every field checked (InputError naming the case and the field); values, the base
+        # wheel travel, the steer and the loads stored as tuples of floats (hashable).
+        if not isinstance(self.name, str) or not self.name:
+            raise InputError(f"LoadCase: name: expected a non-empty string, got {self.name!r}")
+        who = f"load case {self.name!r}"
+        _choice(who, "type", self.type, TYPES)
+        v = self.values
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__len__"):
+            raise InputError(f"{who}: values: expected a sequence of numbers, got {shown(v)}")
+        if not 2 <= len(v) <= MAX_STEPS:
+            raise InputError(f"{who}: values: expected 2 to {MAX_STEPS} steps, got {len(v)}")
+        set_ = object.__setattr__
+        set_(self, "values", tuple(_real(who, "values", x) for x in v))
+        _choice(who, "side", self.side, SIDES)
+        wt = self.wheel_travel
+        if isinstance(wt, (str, bytes)) or not hasattr(wt, "__len__") or len(wt) != 2:
+            raise InputError(
+                f"{who}: wheel_travel: expected (left, right) in mm, two numbers, got {shown(wt)}"
+            )
+        set_(self, "wheel_travel", tuple(_real(who, "wheel_travel", x) for x in wt))
+        set_(self, "steer", _real(who, "steer", self.steer))
         if self.side == "opposed" and self.type not in OPPOSED_TYPES:
-            raise ValueError(
+            raise InputError(
                 f"load case {self.name!r}: side = 'opposed' is for {' and '.join(OPPOSED_TYPES)}"
                 " cases"
             )
-        if self.steering not in ("steering_wheel", "rack"):
-            raise ValueError(f"load case {self.name!r}: steering must be steering_wheel or rack")
+        _choice(who, "steering", self.steering, ("steering_wheel", "rack"))
         if self.type == ROLL and not all(abs(v) < 30.0 for v in self.values):
-            raise ValueError(f"load case {self.name!r}: roll angles must lie within +-30 deg")
-        if self.wheels not in ("height", "load"):
-            raise ValueError(f"load case {self.name!r}: wheels must be 'height' or 'load'")
+            raise InputError(f"load case {self.name!r}: roll angles must lie within +-30 deg")
+        _choice(who, "wheels", self.wheels, ("height", "load"))
+        set_(self, "loads", _check_loads(who, self.loads))
 
     @property
     def n(self) -> int:
@@ -198,8 +261,63 @@ class LoadCase:
         return dataclasses.replace(self, **kw)
 
 
+def _check_loads(who: str, loads) -> tuple:
+    """A case's constant loads as ``((key, value), ...)``: keys of :data:`LOAD_KEYS` with
+    (2, 3) values, ``rack_force`` a number."""
+    items = loads.items() if isinstance(loads, dict) else loads
+    try:
+        items = [(k, x) for k, x in items]
+    except (TypeError, ValueError):
+        raise InputError(
+            f"{who}: loads: expected ((key, value), ...) or a dict, got {shown(loads)}"
+        ) from None
+    out: list[tuple] = []
+    for k, x in items:
+        if k == "rack_force":
+            out.append((k, _real(who, "loads rack_force", x)))
+            continue
+        _choice(who, "loads key", k, LOAD_KEYS + ("rack_force",))
+        try:
+            a = np.asarray(x, float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != (2, 3):
+            raise InputError(
+                f"{who}: loads {k}: expected ((x, y, z) left, (x, y, z) right), shape (2, 3), "
+                f"got {shown(x)}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{who}: loads {k}: expected finite numbers, got {shown(x)}")
+        out.append((k, tuple(tuple(float(c) for c in row) for row in a)))
+    return tuple(out)
+
+
+_LOADCASE_KW = ("side", "wheel_travel", "steering", "steer", "wheels", "loads")
+
+
 def loadcase(name, type, start, stop, steps=21, **kw) -> LoadCase:
-    """A load case sweeping its input linearly from `start` to `stop` in `steps` steps."""
+    """A load case sweeping its input linearly from `start` to `stop` in `steps` steps.
+
+    `type` is one of :data:`TYPES`, `start` and `stop` finite numbers that differ, `steps` an
+    integer from 2 to :data:`MAX_STEPS`; the keywords are the other fields of
+    :class:`LoadCase`. A bad argument raises :class:`jaxsusp.InputError` naming it."""
+    who = "jaxsusp.loadcase"
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{who}: name: expected a non-empty string, got {name!r}")
+    _choice(who, "type", type, TYPES)
+    start = _real(who, "start", start)
+    stop = _real(who, "stop", stop)
+    if start == stop:
+        raise InputError(f"{who}: start and stop are equal ({start:g}); nothing is swept")
+    steps = check_steps(who, "steps", steps)
+    for k in kw:
+        if k not in _LOADCASE_KW:
+            hint = _close_match(k, _LOADCASE_KW)
+            raise InputError(
+                f"{who}: unknown keyword {k!r}"
+                + (f" (did you mean {hint!r}?)" if hint else "")
+                + f"; expected {', '.join(_LOADCASE_KW)}"
+            )
     if type in FORCE_TYPES and "wheels" not in kw:
         kw["wheels"] = "load"
     if type == "opposite_travel":
@@ -241,8 +359,10 @@ def stacked(cases, steps: int | None = None) -> tuple:
     that step's result."""
     cases = tuple(cases)
     if not cases:
-        raise ValueError("no load cases")
+        raise InputError("jaxsusp.stacked: no load cases given")
     for c in cases:
+        if not isinstance(c, LoadCase):
+            raise InputError(f"jaxsusp.stacked: expected LoadCase objects, got {shown(c)}")
         if c.type == ROLL:
             raise ValueError(
                 f"load case {c.name!r}: a {ROLL} case is solved by jaxsusp.run (its wheel "

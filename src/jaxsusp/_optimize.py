@@ -309,8 +309,17 @@ def save_checkpoint(state: dict, path: Path, digest: str):
 
 
 def load_checkpoint(path: Path, digest: str) -> dict:
-    with open(path, "rb") as fh:
-        data = pickle.load(fh)
+    """The state in a checkpoint written by :func:`save_checkpoint` for `digest`; a
+    ValueError (or an OSError) for anything else."""
+    try:
+        with open(path, "rb") as fh:
+            data = pickle.load(fh)
+    except OSError:
+        raise
+    except Exception as exc:  # pickle raises many kinds for a file that is not a pickle
+        raise ValueError(f"not a checkpoint of jaxsusp.optimize ({type(exc).__name__})") from None
+    if not isinstance(data, dict):
+        raise ValueError("not a checkpoint of jaxsusp.optimize")
     if data.get("version") != 1 or data.get("digest") != digest:
         raise ValueError("checkpoint was written for a different config or [optimize] section")
     return data["state"]

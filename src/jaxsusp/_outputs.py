@@ -52,7 +52,7 @@ OUTPUTS = (
         "toe_deg",
         "side",
         "deg",
-        "toe [deg]",
+        "toe (+ toe-in) [deg]",
         "toe angle, + toe-in",
         "toe",
         ((T, 0), (S, 0), (F, 0)),
@@ -61,7 +61,7 @@ OUTPUTS = (
         "camber_deg",
         "side",
         "deg",
-        "camber [deg]",
+        "camber (+ top out) [deg]",
         "camber angle, + top outward",
         "camber",
         ((T, 1), (S, 2), (F, 1)),
@@ -233,7 +233,7 @@ OUTPUTS = (
         "deg/kNm",
         "c6,6 [deg/kN·m]",
         "toe compliance: wheel rotation about z per moment about z, C(6,6)",
-        "c66",
+        "c6,6",
         ((T, 11), (S, 10), (F, 9)),
     ),
     # -- each wheel: position and load --------------------------------------------------------
@@ -261,8 +261,7 @@ OUTPUTS = (
         "N",
         "vertical wheel force [N]",
         "upward force on the wheel centre from the jack or the tyre",
-        "Fz",
-        ((F, 14),),
+        panels=((F, 14),),
     ),
     _o(
         "wheel_recession_mm",
@@ -516,7 +515,7 @@ OUTPUTS = (
         "rack_travel_mm",
         "rack",
         "mm",
-        "rack travel [mm]",
+        "rack travel (+ toward +y) [mm]",
         "rack travel from design, + toward +y",
         panels=((F, 13),),
     ),
@@ -524,8 +523,9 @@ OUTPUTS = (
         "rack_force_N",
         "rack",
         "N",
-        "steering force on rack [N]",
-        "force of the steering system on the rack, + toward +y",
+        "rack force, steering on rack\n(+ pushes the rack toward +y) [N]",
+        "force of the steering system on the rack, + toward +y (pushing the rack that way; "
+        "the opposite of the tie rods' force on a held rack)",
         panels=((S, 11), (F, 12)),
     ),
     _o(
@@ -556,7 +556,7 @@ OUTPUTS = (
         "force_roll_center_height_mm",
         "axle",
         "mm",
-        "force-based roll centre [mm]",
+        "force roll-centre height [mm]",
         "above the ground under the wheels: where the front-view lines of the ground-force "
         "increments (lateral force at both contact patches, the pads held: lateral and "
         "jacking force) meet (K&C rig)",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._files import save_figure
-from ._outputs import PANEL_KINDS, panels
+from ._outputs import BY_KEY, PANEL_KINDS, panels
 
 # Panels of the K&C figures: (group, key, label with unit), from the output registry.
 PANELS = {kind: panels(kind) for kind in PANEL_KINDS}
@@ -87,8 +87,10 @@ def case_figure(values: dict, x, xlabel: str, title: str, kind: str):
             # rounding noise magnified to fill the axes.
             ax.set_ylim(mid - max(1.0, abs(mid)) * 0.01, mid + max(1.0, abs(mid)) * 0.01)
         if group == "side":
-            ax.plot(x, np.asarray(values["left"][key]), "-o", ms=2.5, label="left")
-            ax.plot(x, np.asarray(values["right"][key]), "--s", ms=2.5, label="right")
+            # The left wheel wider and under the right one: both show where they agree (a
+            # symmetric axle in a symmetric case).
+            ax.plot(x, np.asarray(values["left"][key]), "-o", ms=4, lw=2.6, alpha=0.6, label="left")
+            ax.plot(x, np.asarray(values["right"][key]), "--s", ms=2.5, lw=1.2, label="right")
         else:
             ax.plot(x, np.asarray(values[group][key]), "-o", ms=2.5, color="k")
         ax.set_ylabel(label)
@@ -102,25 +104,97 @@ def case_figure(values: dict, x, xlabel: str, title: str, kind: str):
     return fig
 
 
-def plot_eq10_15(e: dict, xlabel: str, title: str, path):
-    """Eq. 10 and 15 beside the simulated rack force and wheel rotation."""
+RACK_FORCE_LABEL = BY_KEY["rack_force_N"].label
+"""The one sign convention of every rack-force plot: the force of the steering system on the
+rack, + toward +y (the CSV column ``rack_force_N``, and that of ``Loads.rack_force``)."""
+
+
+def eq10_15_side_sign(e: dict) -> float:
+    """+1 for a left-side :func:`jaxsusp.eq10_15` result, -1 for a right-side one: its rack
+    force columns are the tie rods' force on the held rack in the loaded side's frame, the
+    opposite of the held sweep's steering force ``rack_force_N`` (global) times this sign.
+    Read from ``side`` when given, else from the held sweep in ``rack_held``; +1 without
+    either."""
+    if "side" in e:
+        return -1.0 if e["side"] == "right" else 1.0
+    held = e.get("rack_held")
+    if held is None:
+        return 1.0
+    f = np.asarray(getattr(held, "values", held)["rack"]["rack_force_N"], float)
+    return -1.0 if float(np.dot(np.asarray(e["rack_force_sim_N"], float), f - f[0])) > 0 else 1.0
+
+
+def _eq10_15_levers(xlabel: str) -> tuple:
+    """``(k, e, sign)``: the lever arms of eq. 10 / 15 for the force the x label names
+    (braking: r_k, r_e; lateral: n_k, n_e; vertical: p_k, p_e with sign -1), or generic names."""
+    low = xlabel.lower()
+    if "braking" in low:
+        return "r_k", "r_e", 1.0
+    if "lateral" in low:
+        return "n_k", "n_e", 1.0
+    if "vertical" in low:
+        return "p_k", "p_e", -1.0
+    return "lever_k", "lever_e", 1.0
+
+
+def eq10_15_figure(e: dict, xlabel: str, title: str):
+    """Eq. 10 and 15 beside the simulation, in the sign conventions of the K&C figure: the
+    rack force as the steering's force on the rack (+ toward +y, :data:`RACK_FORCE_LABEL`;
+    the change of the steering force that holds the rack, the opposite of the tie rods'
+    force that :func:`jaxsusp.eq10_15` returns for a left-side case), the wheel's rotation as
+    a toe change (+ toe-in, the loaded wheel: -r_z in that side's frame). `e`: the dict of
+    :func:`jaxsusp.eq10_15`; `xlabel` names the force (it picks the levers in the legend)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    F = e["force_N"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.0))
+    F = np.asarray(e["force_N"])
+    s = -eq10_15_side_sign(e)  # tie rods' force (loaded side's frame) -> steering's, global
+    k, el, lever_sign = _eq10_15_levers(xlabel)
+
+    def signed(sign):
+        return "−" if sign < 0 else ""
+
     a = axes[0]
-    a.plot(F, e["rack_force_sim_N"], "-o", ms=3, label="simulated (rack held)")
-    a.plot(F, e["rack_force_eq10_N"], "--x", ms=5, label="eq. 10 from r_k / i_steer")
-    a.set_ylabel("rack force change [N]")
+    a.plot(F, s * np.asarray(e["rack_force_sim_N"]), "-o", ms=3, label="simulated (rack held)")
+    a.plot(
+        F,
+        s * np.asarray(e["rack_force_eq10_N"]),
+        "--x",
+        ms=5,
+        label=f"eq. 10: {signed(s * lever_sign)}∫ {k} / i_steer dF",
+    )
+    a.set_ylabel("change of " + RACK_FORCE_LABEL)
     b = axes[1]
-    b.plot(F, e["rz_change_sim_deg"], "-o", ms=3, label="simulated r_z")
-    b.plot(F, e["rz_change_eq15_deg"], "--x", ms=5, label="eq. 15 from r_e · c6,6")
-    b.set_ylabel("toe change r_z [deg]")
+    b.plot(F, -np.asarray(e["rz_change_sim_deg"]), "-o", ms=3, label="simulated, −r_z")
+    b.plot(
+        F,
+        -np.asarray(e["rz_change_eq15_deg"]),
+        "--x",
+        ms=5,
+        label=f"eq. 15: {signed(-lever_sign)}∫ {el} · c6,6 dF",
+    )
+    if "toe_change_sim_deg" in e:
+        b.plot(
+            F,
+            np.asarray(e["toe_change_sim_deg"]),
+            "-",
+            lw=0.8,
+            color="0.5",
+            label="simulated toe angle",
+        )
+    b.set_ylabel("toe change of the loaded wheel\n(+ toe-in) [deg]")
     for ax in axes:
         ax.set_xlabel(xlabel)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
+    return fig
+
+
+def plot_eq10_15(e: dict, xlabel: str, title: str, path):
+    """:func:`eq10_15_figure`, saved to `path`."""
+    plt = _plt()
+    fig = eq10_15_figure(e, xlabel, title)
     save_figure(fig, path, dpi=110)
     plt.close(fig)
 
@@ -133,50 +207,173 @@ def plot_targets(problem, before: dict, after: dict, title: str, path):
     plt.close(fig)
 
 
+def target_unit(t) -> str:
+    """The unit of an optimisation target's value (that of its terms, from the output
+    registry); ``""`` when unknown."""
+    units = []
+    for term in t.terms:
+        o = BY_KEY.get(term[-1])
+        u = o.unit if o is not None else ""
+        if u not in units:
+            units.append(u)
+    return units[0] if len(units) == 1 else " / ".join(u for u in units if u)
+
+
+def target_quantity(t) -> str:
+    """An axis label for a target's value: its registry label for a single value (with unit),
+    else the expression with the unit."""
+    if len(t.terms) == 1 and t.terms[0][-1] in BY_KEY:
+        return BY_KEY[t.terms[0][-1]].label
+    unit = target_unit(t)
+    return f"{t.value} [{unit}]" if unit else t.value
+
+
+def target_window(t) -> tuple:
+    """``(lower, upper)`` of what meets a target: its window, or target ± tolerance (the
+    target value twice without a tolerance)."""
+    if t.window is not None:
+        return float(t.window[0]), float(t.window[1])
+    tol = float(t.tolerance) if t.tolerance else 0.0
+    return float(t.target) - tol, float(t.target) + tol
+
+
+def target_text(t) -> str:
+    """What a target asks, with units: ``in [0, 5] mm`` or ``= 32 ± 1.5 N/mm``."""
+    unit = target_unit(t)
+    u = f" {unit}" if unit else ""
+    if t.window is not None:
+        return f"in [{t.window[0]:g}, {t.window[1]:g}]{u}"
+    return f"= {t.target:g}" + (f" ± {t.tolerance:g}" if t.tolerance else "") + u
+
+
+def _target_steps(problem, i: int, x) -> np.ndarray:
+    """The steps (of the case's ``x``) that target `i` acts on: the problem's mask, else the
+    target's range."""
+    masks = getattr(problem, "masks", None)
+    if masks is not None:
+        return np.asarray(masks[i])[: len(x)]
+    t = problem.targets[i]
+    if t.range is None:
+        return np.ones(len(x), bool)
+    return (x >= t.range[0] - 1e-9) & (x <= t.range[1] + 1e-9)
+
+
 def targets_figure(problem, before: dict, after: dict, title: str):
     """One panel per optimisation target: the value over its load case before (dashed) and
-    after (solid), the window shaded (or the target value drawn) over the target's range.
-    `before`, `after`: the objective's ``aux`` at the two designs."""
+    after (solid), left wheel blue (drawn wider, under the right one) and right wheel red,
+    what meets the target shaded green over the target's range of the swept input (a window,
+    or target ± tolerance with the target drawn). A target at a single input value (``range
+    = [0, 0]``) gets a bar with caps at that input and its band across the panel, the y axis
+    zoomed to the band and the values there, which a note gives. Every band lies inside its
+    panel's limits; the panel's title says what is asked, with units, and whether it is met
+    before and after. `before`, `after`: the objective's ``aux`` at the two designs."""
     plt = _plt()
     n = len(problem.targets)
     cols = min(3, n)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.6 * rows), squeeze=False)
+    green = "tab:green"
     for i, t in enumerate(problem.targets):
         ax = axes[i // cols][i % cols]
         case = problem.cases[problem.case_index[i]]
-        x = np.asarray(case.values)
-        a, b = t.range if t.range is not None else (x.min(), x.max())
-        if t.window is not None:
-            ax.fill_between([a, b], t.window[0], t.window[1], color="tab:green", alpha=0.15)
-            ax.axhline(t.window[0], color="tab:green", lw=0.8, ls=":")
-            ax.axhline(t.window[1], color="tab:green", lw=0.8, ls=":")
-        else:
-            ax.plot([a, b], [t.target, t.target], color="tab:green", lw=1.5)
-            if t.tolerance is not None:
-                ax.fill_between(
-                    [a, b],
-                    t.target - t.tolerance,
-                    t.target + t.tolerance,
-                    color="tab:green",
-                    alpha=0.15,
-                )
+        x = np.asarray(case.values, float)
+        steps = _target_steps(problem, i, x)
+        a, b = (float(t.range[0]), float(t.range[1])) if t.range is not None else (x.min(), x.max())
+        lo, hi = target_window(t)
+        point = b - a < 1e-9 * (float(np.ptp(x)) or 1.0)
+        unit = target_unit(t)
+        vals = {}
         for aux, style, lab in ((before, "--", "before"), (after, "-", "after")):
-            v = np.asarray(aux["values"][i])[: case.n]
+            v = np.asarray(aux["values"][i], float)[: case.n]
+            vals[lab] = v[steps]
             for k, side in enumerate(t.sides):
-                color = "tab:blue" if side == "left" else "tab:red"
-                ax.plot(x, v[:, k], style, color=color, lw=1.4, label=f"{lab} {side}")
+                left = side == "left"
+                ax.plot(
+                    x,
+                    v[:, k],
+                    style,
+                    marker=".",
+                    ms=4,
+                    color="tab:blue" if left else "tab:red",
+                    lw=2.6 if left else 1.2,
+                    alpha=0.75 if left else 1.0,
+                    zorder=2 if left else 3,
+                    label=f"{lab} {side}",
+                )
+        if point:  # one input value: a bar with caps there, the band across the panel
+            ax.axhspan(lo, hi, color=green, alpha=0.12, lw=0, zorder=0)
+            mid = 0.5 * (lo + hi) if t.window is not None else float(t.target)
+            ax.errorbar(
+                [a],
+                [mid],
+                yerr=[[mid - lo], [hi - mid]],
+                fmt="none" if t.window is not None else "D",
+                color=green,
+                ms=6,
+                lw=2.5,
+                capsize=8,
+                capthick=2,
+                zorder=5,
+            )
+            shown = np.concatenate([vals["before"].ravel(), vals["after"].ravel(), [lo, hi]])
+            shown = shown[np.isfinite(shown)]
+            pad = 0.4 * max(float(np.ptp(shown)), hi - lo, 1e-9 * max(1.0, abs(mid)))
+            ax.set_ylim(float(shown.min()) - pad, float(shown.max()) + pad)
+            u = f" {unit}" if unit else ""
+            ax.text(
+                0.02,
+                0.97,
+                f"at {a:g}: before {_span(vals['before'])}, after {_span(vals['after'])}{u}"
+                "\n(y zoomed to the target)",
+                transform=ax.transAxes,
+                va="top",
+                fontsize=7,
+                bbox={"fc": "white", "ec": "0.8", "alpha": 0.9},
+                zorder=6,
+            )
+        else:
+            ax.fill_between([a, b], lo, hi, color=green, alpha=0.18, lw=0, zorder=0)
+            for y in {lo, hi}:
+                ax.plot([a, b], [y, y], color=green, lw=1.0, ls=":" if t.window else "-")
+            if t.window is None:
+                ax.plot([a, b], [t.target, t.target], color=green, lw=1.5)
+            # The band inside the limits even where the values are far from it.
+            y0, y1 = ax.get_ylim()
+            pad = 0.05 * max(hi - lo, y1 - y0)
+            ax.set_ylim(min(y0, lo - pad), max(y1, hi + pad))
         ax.set_xlabel(case.input_label)
-        ax.set_ylabel(t.value)
-        ax.set_title(f"{t.name} @ {t.case}", fontsize=9)
+        ax.set_ylabel(target_quantity(t), fontsize=8)
+        where = ""
+        if t.range is not None:
+            where = f" at {a:g}" if point else f" over [{a:g}, {b:g}]"
+        sides = "both wheels" if len(t.sides) == 2 else f"{t.sides[0]} wheel"
+        met = [t.assess(vals[k])[2] if vals[k].size else None for k in ("before", "after")]
+        word = {True: "yes", False: "NO", None: "-"}
+        ax.set_title(
+            f"{t.name} @ {t.case}\n{target_text(t)}{where}, {sides}; "
+            f"met: {word[met[0]]} -> {word[met[1]]}",
+            fontsize=8.5,
+        )
         ax.grid(True, lw=0.3)
         if i == 0:
             ax.legend(fontsize=7)
     for j in range(n, rows * cols):
         axes[j // cols][j % cols].axis("off")
-    fig.suptitle(title + "  (shaded: target window)", fontsize=10)
+    fig.suptitle(
+        title + "  (green: what meets the target, over its steps; blue left, red right wheel)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
+
+
+def _span(v) -> str:
+    v = np.asarray(v, float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return "-"
+    lo, hi = float(v.min()), float(v.max())
+    return f"{lo:.4g}" if abs(hi - lo) < 5e-4 * max(abs(lo), 1.0) else f"{lo:.4g} .. {hi:.4g}"
 
 
 def _ranks(a):
@@ -224,9 +421,17 @@ def plot_doe(problem, design, table: list, title: str, out):
         if m.size:
             ax.hist(m, bins=min(40, max(5, m.size // 4)), color="tab:blue", alpha=0.8)
         ax.axvline(0.0, color="tab:red", lw=1.0)
+        x0, x1 = ax.get_xlim()
+        if x1 > 0:  # the margins that meet the target: shaded
+            ax.axvspan(0.0, x1, color="tab:green", alpha=0.1, lw=0, zorder=0)
+            ax.set_xlim(x0, x1)
         met = sum(r[f"met:{lab}"] == "true" for r in ok)
-        ax.set_title(f"{lab}\nmet in {met}/{len(ok)}", fontsize=8)
-        ax.set_xlabel("margin (> 0: inside)", fontsize=8)
+        t = problem.targets[i]
+        unit = f" [{target_unit(t)}]" if target_unit(t) else ""
+        meets = f"met in {met}/{len(ok)}" if t.window or t.tolerance else "nothing to meet"
+        ax.set_title(f"{lab}\n{target_text(t)}: {meets}", fontsize=8)
+        ax.set_xlabel(f"margin{unit} (> 0: inside, < 0: outside by)", fontsize=8)
+        ax.set_ylabel("samples", fontsize=8)
         ax.tick_params(labelsize=7)
     for j in range(n, nrows * cols):
         axes[j // cols][j % cols].set_visible(False)
@@ -242,15 +447,23 @@ def plot_doe(problem, design, table: list, title: str, out):
     fig, ax = plt.subplots(figsize=(width, max(4.0, 2.8 + 0.4 * len(ycols))))
     im = ax.imshow(np.nan_to_num(rho), cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
     ax.set_xticks(
-        range(len(xcols)), [v.name for v in design.variables], rotation=60, ha="right", fontsize=7
+        range(len(xcols)),
+        [f"{v.name} [{v.unit}]" for v in design.variables],
+        rotation=60,
+        ha="right",
+        fontsize=7,
     )
     ax.set_yticks(range(len(ycols)), labels, fontsize=7)
     for i in range(rho.shape[0]):
         for j in range(rho.shape[1]):
             if np.isfinite(rho[i, j]) and abs(rho[i, j]) >= 0.3:
                 ax.text(j, i, f"{rho[i, j]:.1f}", ha="center", va="center", fontsize=6)
-    fig.colorbar(im, ax=ax, label="rank correlation")
-    ax.set_title(f"{title}\nrank correlation of each margin with each variable", fontsize=9)
+    fig.colorbar(im, ax=ax, label="rank correlation (Spearman)")
+    ax.set_title(
+        f"{title}\nrank correlation of each target's margin with each variable "
+        "(+: raising the variable raises the margin; shown where |value| >= 0.3)",
+        fontsize=9,
+    )
     fig.tight_layout()
     save_figure(fig, out / "correlation.png", dpi=110)
     plt.close(fig)

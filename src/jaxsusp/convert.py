@@ -4,9 +4,8 @@ The command lives in :mod:`jaxsusp.cli.convert`; this module is what ``python -m
 runs (also ``python -m jaxsusp convert`` and the ``jaxsusp-convert`` script).
 """
 
-import sys
-
+from jaxsusp.cli._common import run_command
 from jaxsusp.cli.convert import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -4,8 +4,6 @@ The command lives in :mod:`jaxsusp.cli.doe`; this module is what ``python -m jax
 runs (also ``python -m jaxsusp doe`` and the ``jaxsusp-doe`` script).
 """
 
-import sys
-
 from jaxsusp._doe import (  # noqa: F401  (the Python API of the DOE)
     DoeSettings,
     Evaluator,
@@ -17,7 +15,8 @@ from jaxsusp._doe import (  # noqa: F401  (the Python API of the DOE)
     unit_samples,
     unsharded,
 )
+from jaxsusp.cli._common import run_command
 from jaxsusp.cli.doe import main, run_study, write_summary  # noqa: F401
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

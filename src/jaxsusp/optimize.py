@@ -4,9 +4,8 @@ The command lives in :mod:`jaxsusp.cli.optimize`; this module is what ``python -
 runs (also ``python -m jaxsusp optimize`` and the ``jaxsusp-optimize`` script).
 """
 
-import sys
-
+from jaxsusp.cli._common import run_command
 from jaxsusp.cli.optimize import main, summary_rows, table_text, variable_rows  # noqa: F401
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -4,8 +4,7 @@ The command lives in :mod:`jaxsusp.cli.paper`; this module is what ``python -m j
 runs (also ``python -m jaxsusp paper`` and the ``jaxsusp-paper`` script).
 """
 
-import sys
-
+from jaxsusp.cli._common import run_command
 from jaxsusp.cli.paper import (  # noqa: F401  (the Python API of the paper check)
     DEFAULT_CONFIG,
     figures,
@@ -17,4 +16,4 @@ from jaxsusp.cli.paper import (  # noqa: F401  (the Python API of the paper chec
 )
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -7,9 +7,8 @@ Importing this module does not replace the function :func:`jaxsusp.sweep` in the
 package namespace (see ``jaxsusp._Package``).
 """
 
-import sys
-
+from jaxsusp.cli._common import run_command
 from jaxsusp.cli.sweep import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

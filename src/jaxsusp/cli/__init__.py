@@ -52,8 +52,10 @@ def command(name: str):
 
 
 def _script(name):
-    def run() -> int:
-        return command(name)(sys.argv[1:])
+    def run() -> None:
+        from jaxsusp.cli._common import run_command
+
+        run_command(lambda: command(name)(sys.argv[1:]))
 
     run.__name__ = f"{name}_script"
     return run

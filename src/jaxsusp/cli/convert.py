@@ -18,7 +18,7 @@ import textwrap
 from pathlib import Path
 
 from jaxsusp._chrono import DEFAULT_LOADED_RADIUS_MM
-from jaxsusp.cli._common import error, start
+from jaxsusp.cli._common import error, run_command, start
 
 
 def _parser():
@@ -47,13 +47,16 @@ def main(argv=None) -> int:
     from jaxsusp._config import ConfigError, Section
     from jaxsusp._files import write_text
     from jaxsusp._toml import dumps
+    from jaxsusp.cli._paths import check_out_file
     from jaxsusp.templates import load_config
 
     out = Path(args.output)
     inputs = [Path(args.file)] + ([Path(args.steering)] if args.steering else [])
+    if any(out.resolve() == f.resolve() for f in inputs):
+        return error(f"{out}: is an input file; choose another output")
+    if (msg := check_out_file(out, "--output")) is not None:
+        return error(msg)
     try:
-        if any(out.resolve() == f.resolve() for f in inputs):
-            raise ConfigError(f"{out}: is an input file; choose another output")
         if out.exists() and not args.force:
             raise ConfigError(f"{out}: exists; pass --force to overwrite it")
         data, note = chrono_config(
@@ -79,4 +82,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -36,7 +36,7 @@ import numpy as np
 
 from jaxsusp._doe import Evaluator, Study, rows, study_meta, target_labels, unit_samples
 from jaxsusp._files import write_text
-from jaxsusp.cli._common import INTERRUPTED, OK, Bar, error, start, table_md
+from jaxsusp.cli._common import INTERRUPTED, OK, Bar, error, run_command, start, table_md
 
 
 def _parser():
@@ -83,8 +83,7 @@ class Progress(Bar):
             text = f"samples  first batch {batch_s:.1f} s (with compilation)  failed {failed}"
         else:
             rate = (done - self.first[1]) / (now - self.first[0])
-            eta = (self.total - done) / rate if rate > 0 else float("nan")
-            text = f"samples  {rate:.3g} samples/s  failed {failed}  eta {eta:.0f} s"
+            text = f"samples  {rate:.3g} samples/s  failed {failed}"
         self.draw(done, self.total, text)
 
 
@@ -179,6 +178,10 @@ def run_study(study, problem, design, evaluator, z, *, progress=None, writer=Tru
 
 
 def write_summary(out: Path, config: str, problem, table: list, total: int, meta: dict):
+    """``summary.md``: the counts, per target its window, unit, share met and the spread of
+    its margin (in the target's unit), the lowest-objective sample and the first failures.
+    Returns the target rows."""
+    from jaxsusp._plots import target_unit
 
     ok = [r for r in table if r["status"] == "ok"]
     failed = [r for r in table if r["status"] != "ok"]
@@ -193,16 +196,18 @@ def write_summary(out: Path, config: str, problem, table: list, total: int, meta
             if t.window is not None
             else f"= {t.target:g}" + (f" ± {t.tolerance:g}" if t.tolerance else "")
         )
+        finite = m[np.isfinite(m)]
         trows.append(
             {
                 "target": lab,
                 "window": want,
+                "unit": target_unit(t),
                 "met": f"{sum(x == 'true' for x in met)}/{len(ok)}"
                 if t.window or t.tolerance
                 else "-",
-                "margin min": f"{np.nanmin(m):.4g}" if m.size else "-",
-                "margin median": f"{np.nanmedian(m):.4g}" if m.size else "-",
-                "margin max": f"{np.nanmax(m):.4g}" if m.size else "-",
+                "margin min": f"{finite.min():.4g}" if finite.size else "-",
+                "margin median": f"{np.median(finite):.4g}" if finite.size else "-",
+                "margin max": f"{finite.max():.4g}" if finite.size else "-",
             }
         )
     md = [
@@ -213,8 +218,8 @@ def write_summary(out: Path, config: str, problem, table: list, total: int, meta
         f"{len(met_all)} meet every target and constraint.",
         "",
         "Margin: how far inside its window a target stays over its steps (negative: outside "
-        "by that much), in the target's units; for a value, the tolerance minus the largest "
-        "deviation. Over the samples that assembled:",
+        "by that much), in the target's unit (column `unit`; the same for the window); for a "
+        "value, the tolerance minus the largest deviation. Over the samples that assembled:",
         "",
         table_md(trows) if trows else "",
         "",
@@ -267,6 +272,10 @@ def main(argv=None) -> int:
         devices = devices[: args.devices]
     writer = jax.process_index() == 0
     out = args.out if args.out is not None else Path("doe") / Path(args.config).stem
+    from jaxsusp.cli._paths import check_out_dir
+
+    if writer and (msg := check_out_dir(out)) is not None:  # before any compilation
+        return error(msg)
     meta = study_meta(args.config, problem, design, settings)
     study = None
     resumed = False
@@ -300,9 +309,11 @@ def main(argv=None) -> int:
                 print(f"resuming: {n_done} of {settings.samples} samples already written")
         else:
             n_done = 0
-        if n_done < settings.samples:
-            print("compiling the batched sweeps (cached for later runs) ...", flush=True)
         bar = Progress(settings.samples)
+        if n_done < settings.samples:
+            bar.stage(
+                "tracing and compiling the batched sweeps (cached for later runs)", settings.samples
+            )
         count = run_study(study, problem, design, ev, z, progress=bar, writer=writer)
     except KeyboardInterrupt:
         interrupted = True
@@ -337,4 +348,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -29,7 +29,18 @@ from pathlib import Path
 import numpy as np
 
 from jaxsusp._files import replacing, sha256, write_text
-from jaxsusp.cli._common import INTERRUPTED, NOT_MET, OK, Bar, error, start, table_md
+from jaxsusp.cli._common import (
+    INTERRUPTED,
+    NOT_MET,
+    OK,
+    Bar,
+    error,
+    in_worker,
+    run_command,
+    start,
+    table_md,
+    ticking,
+)
 
 
 def _parser():
@@ -66,19 +77,23 @@ class Progress(Bar):
             state["iteration"],
             self.total,
             f"objective {row['objective']:.4e}  met {row['targets_met']}/{self.n_targets}  "
-            f"worst violation {row['worst_violation']:.2e}  |g| {row['grad_norm']:.2e}  "
-            f"{self.elapsed:.0f} s",
+            f"worst violation {row['worst_violation']:.2e}  |g| {row['grad_norm']:.2e}",
         )
 
 
-def _fmt_range(v) -> str:
+def _fmt_range(v, digits: int = 4) -> str:
     v = np.asarray(v)
     lo, hi = float(v.min()), float(v.max())
-    return f"{lo:.4g}" if abs(hi - lo) < 5e-4 * max(abs(lo), 1.0) else f"{lo:.4g} .. {hi:.4g}"
+    if abs(hi - lo) < 5e-4 * max(abs(lo), 1.0):
+        return f"{lo:.{digits}g}"
+    return f"{lo:.{digits}g} .. {hi:.{digits}g}"
 
 
 def summary_rows(problem, before: dict, after: dict) -> list:
+    """Per target: name, value, load case, side, window, unit, the values over its steps
+    before and after (min .. max) and whether it is met (``summary.csv`` / ``summary.md``)."""
     from jaxsusp._optimize import targets_met
+    from jaxsusp._plots import target_unit
 
     met0 = targets_met(problem, before)
     met1 = targets_met(problem, after)
@@ -99,6 +114,7 @@ def summary_rows(problem, before: dict, after: dict) -> list:
                 "load case": t.case + rng,
                 "side": "both" if len(t.sides) == 2 else t.sides[0],
                 "window": want,
+                "unit": target_unit(t),
                 "before": _fmt_range(np.asarray(before["values"][i])[m]),
                 "after": _fmt_range(np.asarray(after["values"][i])[m]),
                 "met before": yes[met0[i]],
@@ -108,12 +124,52 @@ def summary_rows(problem, before: dict, after: dict) -> list:
     return rows
 
 
+def _short_value(t) -> str:
+    """A target's value without the unit suffixes of its keys (the table gives the unit):
+    ``r_e_mm - r_k_mm`` -> ``r_e - r_k``; the target's own name when it has one."""
+    from jaxsusp._outputs import BY_KEY
+
+    parts: list[str] = []
+    for sign, *_, key in t.terms:
+        o = BY_KEY.get(key)
+        suffix = "_" + o.unit.replace("/", "_per_") if o is not None else ""
+        name = key[: -len(suffix)] if suffix and key.endswith(suffix) else key
+        parts.append(name if not parts else f"{'-' if sign < 0 else '+'} {name}")
+    text = " ".join(parts)
+    return text if t.name == t.value else f"{t.name} ({text})"
+
+
+def console_rows(problem, before: dict, after: dict) -> list:
+    """The printed form of :func:`summary_rows` (about 120 characters wide): one column per
+    fact, the value without its unit suffix beside the load case, the unit in a column of its
+    own, the values to 3 digits, met before and after in one column."""
+    rows = summary_rows(problem, before, after)
+    values = [
+        [np.asarray(aux["values"][i])[np.asarray(problem.masks[i])] for i in range(len(rows))]
+        for aux in (before, after)
+    ]
+    out = []
+    for n, (t, r) in enumerate(zip(problem.targets, rows)):
+        side = "" if r["side"] == "both" else f" ({r['side']})"
+        out.append(
+            {
+                "target @ load case (wheel)": f"{_short_value(t)} @ {r['load case']}{side}",
+                "window": r["window"],
+                "unit": r["unit"],
+                "before": _fmt_range(values[0][n], 3),
+                "after": _fmt_range(values[1][n], 3),
+                "met": f"{r['met before']} -> {r['met after']}",
+            }
+        )
+    return out
+
+
 def table_text(rows: list) -> str:
     """Rows (dicts with the same keys) as a plain-text table, columns padded."""
     keys = list(rows[0])
     w = {k: max(len(k), *(len(str(r[k])) for r in rows)) for k in keys}
-    lines = ["  ".join(f"{k:<{w[k]}}" for k in keys)]
-    lines += ["  ".join(f"{str(r[k]):<{w[k]}}" for k in keys) for r in rows]
+    lines = ["  ".join(f"{k:<{w[k]}}" for k in keys).rstrip()]
+    lines += ["  ".join(f"{str(r[k]):<{w[k]}}" for k in keys).rstrip() for r in rows]
     return "\n".join(lines)
 
 
@@ -214,8 +270,13 @@ def write_outputs(args, out: Path, problem, design, state, plots: bool) -> bool:
             f"{args.config}: before (dashed) and after (solid)",
             out / "targets.png",
         )
-    print("\n" + table_text(rows))
-    print("\n" + table_text(vrows))
+    print(
+        "\nTargets (both wheels unless one is named; before, after: min .. max over the "
+        "target's steps; met: before -> after)"
+    )
+    print(table_text(console_rows(problem, before, best)))
+    print("\nDesign variables:")
+    print(table_text(vrows))
     print(f"\n{verdict} (status: {state['status']}).")
     return all_met
 
@@ -258,6 +319,10 @@ def main(argv=None) -> int:
     except jaxsusp.ConfigError as exc:
         return error(f"{exc}")
     out = args.out if args.out is not None else _default_out(args.config, args.resume)
+    from jaxsusp.cli._paths import check_out_dir
+
+    if (msg := check_out_dir(out)) is not None:  # before any compilation
+        return error(msg)
     ckpt = out / "checkpoint.pkl"
     if args.resume and not ckpt.is_file():
         return error(f"{out}: no checkpoint.pkl to resume from")
@@ -284,10 +349,10 @@ def main(argv=None) -> int:
         state = {**state, "status": "running"}
         print(f"resuming at iteration {state['iteration']} (objective {state['f']:.6g})")
     else:
-        print("compiling the sweeps and their gradient (cached for later runs) ...", flush=True)
         t0 = time.perf_counter()
         try:
-            state = opt.start()
+            with ticking("tracing and compiling the sweeps and their gradient (cached)"):
+                state = in_worker(opt.start)
         except KeyboardInterrupt:
             print("\ninterrupted before the first iteration; nothing written", file=sys.stderr)
             return INTERRUPTED
@@ -320,4 +385,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from jaxsusp._files import save_figure, write_text
-from jaxsusp.cli._common import error, start
+from jaxsusp.cli._common import error, run_command, start
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "multilink_front.toml"
 TRAVEL = (-50.0, 50.0)
@@ -389,7 +388,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     start()
     import jaxsusp
+    from jaxsusp.cli._paths import check_out_dir
 
+    if (msg := check_out_dir(args.out)) is not None:  # before the sweeps
+        return error(msg)
     try:
         print(f"{args.config}: parallel wheel travel and one-sided braking ...", flush=True)
         d = run(args.config)
@@ -409,4 +411,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

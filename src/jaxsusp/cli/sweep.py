@@ -21,13 +21,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 
-from jaxsusp._files import save_npy, sha256, write_columns, write_json
+from jaxsusp._files import TMP, save_npy, sha256, write_columns, write_json
 from jaxsusp._outputs import COLUMNS
-from jaxsusp.cli._common import Bar, error, start
+from jaxsusp.cli._common import (
+    INTERRUPTED,
+    Bar,
+    clock,
+    error,
+    in_worker,
+    run_command,
+    start,
+)
 
 CHUNK = 21  # steps per compiled sweep piece: one compilation serves every load case
 
@@ -65,28 +74,62 @@ def _parser():
     return p
 
 
-class ProgressBar(Bar):
-    """Steps of one load case: redrawn on a terminal, else one line when the case is done."""
-
-    def __init__(self, label: str):
-        super().__init__(label, width=30, lines="done")
-
-    def __call__(self, k: int, n: int):
-        self.draw(k, n)
-
-    def done(self):
-        self.close(f"{self.elapsed:.1f} s")
-
-
 def format_table(values: dict, x, xname: str, side: str = "left") -> str:
+    """The printed table of a load case: the swept input `x` (CSV column `xname`) and the main
+    values of one wheel, `side` (the registry's ``short`` columns), one row per step, under a
+    legend naming the wheel and every column; under 120 characters wide (every value of both
+    wheels is in the CSV). Heads: the short names (the input's name whole, wrapped), their
+    units in a line of their own; each column's decimals fit its largest value."""
+    import textwrap
+
+    from jaxsusp._outputs import BY_KEY
+
+    groups = (  # the legend: what the heads mean, a phrase per group of columns
+        (("toe_deg", "camber_deg"), "+ toe-in, + top outward"),
+        (("caster_deg", "kpi_deg"), "Adams/Car's steer axis"),
+        (
+            ("r_k_mm", "n_k_mm", "p_k_mm"),
+            "scrub radius, caster trail, wheel load arm of the paper's kinematic axis",
+        ),
+        (("i_steer_mm_per_deg",), "rack travel per degree of steer"),
+        (("r_e_mm", "n_e_mm", "p_e_mm"), "toe neutral point, lateral, longitudinal, load arm"),
+        (("c66_deg_per_kNm",), "toe compliance"),
+    )
     label, unit = xname.rsplit("_", 1)
-    cols = [("__input__", label[:9], unit)] + list(COLUMNS)
-    head = "  ".join(f"{label:>9}" for _, label, _ in cols)
-    units = "  ".join(f"{'[' + unit + ']':>9}" for _, _, unit in cols)
-    v = {k: np.asarray(values[side][k]) for k, _, _ in COLUMNS}
-    v["__input__"] = np.asarray(x)
-    rows = ["  ".join(f"{v[k][i]:9.3f}" for k, _, _ in cols) for i in range(len(x))]
-    return "\n".join([head, units, *rows])
+    words = label.replace("_", " ")
+    xhead = textwrap.wrap(words, max(7, *(len(w) for w in words.split())))  # whole words
+    pad = [""] * (len(xhead) - 1)
+    cols = [("", xhead, unit, np.asarray(x, float))]
+    cols += [
+        (k, [*pad, h], u, np.asarray(values[side][k], float))
+        for k, h, u in COLUMNS
+        if k in values[side]  # an axle without a rack has no kinematic-axis values
+    ]
+    cells = []
+    for _, head, u, v in cols:
+        finite = np.abs(v[np.isfinite(v)])
+        digits = len(str(int(finite.max()))) if finite.size else 1
+        width = max(7, len(f"[{u}]"), *(len(h) for h in head))
+        dec = max(0, min(3, 5 - digits))  # 7 characters with sign and point
+        cells.append(
+            [f"{h:>{width}}" for h in head]
+            + [f"{'[' + u + ']':>{width}}"]
+            + [f"{a:>{width}.{dec}f}" for a in v]
+        )
+    lines = ["  ".join(c[r] for c in cells).rstrip() for r in range(len(cells[0]))]
+    heads = {k: h[-1] for k, h, _, _ in cols[1:]}
+    legend: list[str] = []
+    done: set[str] = set()
+    for keys, say in groups:
+        if all(k in heads for k in keys):
+            legend.append(f"{', '.join(heads[k] for k in keys)}: {say}")
+            done.update(keys)
+    legend += [
+        f"{h}: {BY_KEY[k].label.replace(chr(10), ' ')}" for k, h in heads.items() if k not in done
+    ]
+    text = f"{side} wheel. " + "; ".join(legend)
+    width = max(80, *(len(line) for line in lines))
+    return "\n".join([*textwrap.wrap(text, width), *lines])
 
 
 def case_record(case, digest: str) -> dict:
@@ -104,25 +147,35 @@ def case_record(case, digest: str) -> dict:
     }
 
 
-def run_case(model, case, out: Path | None, plots: bool, label: str = ""):
-    """Run one load case (and its eq. 10/15 check); write its files. Returns (values, eq)."""
+def solve_case(model, case, progress=None):
+    """Solve one load case (and its eq. 10/15 check): (values, eq, C). `progress(done,
+    total)` is called after each piece of steps."""
     import jaxsusp
     from jaxsusp._continuation import run
     from jaxsusp._eq10_15 import VALIDATED
-    from jaxsusp._outputs import table_columns
-    from jaxsusp._plots import panel_kind, plot_case, plot_eq10_15
 
-    bar = ProgressBar(case.name)
-    try:
-        res = run(model, case, chunk=CHUNK, progress=bar)
-    finally:
-        bar.done()
+    res = run(model, case, chunk=CHUNK, progress=progress)
     values = {g: {k: np.asarray(v) for k, v in d.items()} for g, d in res.values.items()}
     eq = None
     if case.type in VALIDATED and case.side in ("left", "right"):
         eq = jaxsusp.eq10_15(model, case, res)
-    if out is None:
-        return values, eq
+    return values, eq, np.asarray(res.C)
+
+
+def case_files(out: Path, name: str) -> list:
+    """Every file a load case writes (its manifest last)."""
+    return [
+        out / f"{name}{ext}" for ext in (".csv", "_compliance.npy", ".png", "_eq10_15.png", ".json")
+    ]
+
+
+def write_case(out: Path, case, values, eq, C, plots: bool, label: str = "", record=None):
+    """A solved case's CSV, compliance matrices, plots and (`record`) manifest. A write that
+    fails or is interrupted removes the case's files written so far: a case is in `out`
+    whole or not at all."""
+    from jaxsusp._outputs import table_columns
+    from jaxsusp._plots import panel_kind, plot_case, plot_eq10_15
+
     cols = {case.input_column + "_input": np.asarray(case.values, float)}
     cols.update(table_columns(values))
     if eq is not None:
@@ -130,15 +183,24 @@ def run_case(model, case, out: Path | None, plots: bool, label: str = ""):
         cols["sim_rack_force_N"] = eq["rack_force_sim_N"]
         cols["eq15_rz_change_deg"] = eq["rz_change_eq15_deg"]
         cols["sim_rz_change_deg"] = eq["rz_change_sim_deg"]
-    write_columns(out / f"{case.name}.csv", cols)
-    save_npy(out / f"{case.name}_compliance.npy", res.C)
-    if plots:
-        kind = panel_kind(case)
-        title = f"{label}: {case.name}" if label else case.name
-        plot_case(values, case.values, case.input_label, title, out / f"{case.name}.png", kind)
-        if eq is not None:
-            plot_eq10_15(eq, case.input_label, title, out / f"{case.name}_eq10_15.png")
-    return values, eq
+    try:
+        # The manifest of an earlier run goes first: until this case's is written, --resume
+        # does not take the folder's files of this case for done.
+        (out / f"{case.name}.json").unlink(missing_ok=True)
+        write_columns(out / f"{case.name}.csv", cols)
+        save_npy(out / f"{case.name}_compliance.npy", C)
+        if plots:
+            kind = panel_kind(case)
+            title = f"{label}: {case.name}" if label else case.name
+            plot_case(values, case.values, case.input_label, title, out / f"{case.name}.png", kind)
+            if eq is not None:
+                plot_eq10_15(eq, case.input_label, title, out / f"{case.name}_eq10_15.png")
+        if record is not None:
+            write_json(out / f"{case.name}.json", record)
+    except BaseException:
+        for f in case_files(out, case.name):
+            f.unlink(missing_ok=True)
+        raise
 
 
 def _agreement(eq) -> str:
@@ -161,9 +223,10 @@ def main(argv=None) -> int:
     from jaxsusp._config import read_toml
     from jaxsusp._equilibrium import EquilibriumError
     from jaxsusp._loadcase_config import check_loadcase_names, loadcases_from_config
+    from jaxsusp._loadcases import MAX_STEPS
 
-    if args.steps is not None and args.steps < 2:
-        return error("--steps must be at least 2")
+    if args.steps is not None and not 2 <= args.steps <= MAX_STEPS:
+        return error(f"--steps must be an integer from 2 to {MAX_STEPS}, got {args.steps}")
     try:
         cfg = read_toml(Path(args.config))
         cases = loadcases_from_config(cfg)
@@ -184,6 +247,10 @@ def main(argv=None) -> int:
             for c in cases
         )
     out = args.out if args.out is not None else Path("sweeps") / Path(args.config).stem
+    from jaxsusp.cli._paths import check_out_dir
+
+    if (msg := check_out_dir(out)) is not None:  # before any compilation
+        return error(msg)
     out.mkdir(parents=True, exist_ok=True)
     digest = sha256(args.config)
     digest += f":{model.meta('mode')}"
@@ -192,8 +259,9 @@ def main(argv=None) -> int:
         f"{len(cases)} load case(s) -> {out}/",
         flush=True,
     )
+    todo, records = [], {}
     for case in cases:
-        rec = case_record(case, digest)
+        rec = records[case.name] = case_record(case, digest)
         manifest = out / f"{case.name}.json"
         if args.resume and manifest.is_file():
             try:
@@ -201,22 +269,72 @@ def main(argv=None) -> int:
             except (OSError, ValueError):
                 done = False
             if done and (out / f"{case.name}.csv").is_file():
-                print(f"\n{case.name}: already in {out}, skipped (--resume)")
+                print(f"{case.name}: already in {out}, skipped (--resume)")
                 continue
-        try:
-            values, eq = run_case(
-                model, case, out, plots=not args.no_plots, label=Path(args.config).name
-            )
-        except EquilibriumError as exc:
-            return error(f"{args.config}: {exc}")
-        write_json(manifest, rec)
-        print(f"\n{case.name} ({case.type}, left wheel)")
-        print(format_table(values, case.values, case.input_column))
-        if eq is not None:
-            print(_agreement(eq))
+        todo.append(case)
+    if args.resume:
+        for tmp in out.glob(f"*{TMP}"):  # left by a killed run
+            tmp.unlink(missing_ok=True)
+    total = sum(c.n for c in todo)
+    bar = Bar(width=30, lines="done")
+    writing = threading.Lock()  # held while a case's files are written
+    written: list = []
+
+    def work():
+        done = 0
+        for case in todo:
+
+            def progress(k, n, case=case, done=done):
+                bar.draw(done + k, total, case.name)
+
+            values, eq, C = solve_case(model, case, progress)
+            bar.draw(done + case.n, total, f"{case.name}: writing its files")
+            with writing:
+                write_case(
+                    out,
+                    case,
+                    values,
+                    eq,
+                    C,
+                    not args.no_plots,
+                    Path(args.config).name,
+                    records[case.name],
+                )
+                written.append(case.name)
+            done += case.n
+            lines = [f"\n{case.name} ({case.type}, left wheel)"]
+            lines.append(format_table(values, case.values, case.input_column))
+            if eq is not None:
+                lines.append(_agreement(eq))
+            bar.print(*lines)
+
+    if todo:
+        bar.stage(
+            "tracing and compiling the sweep (cached for later runs)",
+            total,
+        )
+    try:
+        in_worker(work)
+    except KeyboardInterrupt:
+        got = writing.acquire(timeout=60)  # a case being written is finished first
+        bar.close("interrupted")
+        left = [c.name for c in todo if c.name not in written]
+        print(
+            f"\ninterrupted: {len(cases) - len(left)} of {len(cases)} load cases are in {out}/ "
+            f"({len(left)} not run: {', '.join(left)}); run the same command with --resume "
+            "to go on from there",
+            file=sys.stderr,
+        )
+        if not got:
+            print(f"warning: a case was still being written to {out}/", file=sys.stderr)
+        return INTERRUPTED
+    except EquilibriumError as exc:
+        bar.close("failed")
+        return error(f"{args.config}: {exc}")
+    bar.close(f"{len(todo)} load case(s) in {clock(bar.elapsed)}")
     print(f"\nwrote {out}/")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_command(main)

@@ -7,12 +7,14 @@ bar. ``TEMPLATES`` maps the config's ``template`` value to its :class:`TemplateS
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .._chrono import chrono_config, warn_note
-from .._config import ConfigError, Section, read_toml
+from .._config import ConfigError, InputError, Section, _close_match, read_toml
 from .._loadcase_config import loadcases_from_config
 from .._model import Model
+from .._plausibility import check_design
 from .._precision import require_float64
 from . import double_wishbone, macpherson, multilink_5, multilink_trailing
 from ._builder import TemplateSpec, build_axle, distinct_check
@@ -23,6 +25,8 @@ TEMPLATES: dict[str, TemplateSpec] = {
     "multilink_5": multilink_5.SPEC,
     "multilink_trailing": multilink_trailing.SPEC,
 }
+
+MODES = ("elastokinematic", "kinematic")
 
 TOP_LEVEL = (
     "template",
@@ -98,7 +102,7 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
     if bsec is not None:
         bsec.check_keys(spec.bushings)
     loadcases_from_config(cfg)  # report a bad [[loadcase]] when the config is loaded
-    return build_axle(cfg, spec, {**pts, **rp}, mode, file)
+    return check_design(build_axle(cfg, spec, {**pts, **rp}, mode, file), cfg)
 
 
 def load(
@@ -112,7 +116,8 @@ def load(
       Chrono::Vehicle suspension JSON file (``.json``; converted as ``python -m
       jaxsusp.convert chrono`` does, with one :class:`ChronoWarning` naming what is dropped
       and what is assumed).
-    - `mode`: override the config's ``mode`` (``"elastokinematic"`` or ``"kinematic"``).
+    - `mode`: override the config's ``mode`` (``"elastokinematic"`` or ``"kinematic"``;
+      anything else raises :class:`jaxsusp.InputError`).
     - `steering`: Chrono JSON only: a Chrono ``RackPinion`` steering file.
     - `loaded_radius`: Chrono JSON only: the loaded radius (mm) in place of the default.
 
@@ -120,6 +125,17 @@ def load(
 
     **Raises:** :class:`jaxsusp.ConfigError` naming the file and key for any invalid entry.
     """
+    if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
+        raise InputError(
+            f"jaxsusp.load: path: expected a file path (str or pathlib.Path), got "
+            f"{type(path).__name__}"
+        )
+    if mode is not None and mode not in MODES:
+        hint = _close_match(mode, MODES) if isinstance(mode, str) else None
+        raise InputError(
+            f"jaxsusp.load: mode: expected one of {', '.join(map(repr, MODES))} or None (the "
+            f"config's), got {mode!r}" + (f" (did you mean {hint!r}?)" if hint else "")
+        )
     path = Path(path)
     if path.suffix.lower() == ".json":
         data, note = chrono_config(path, steering=steering, loaded_radius=loaded_radius)

@@ -1,0 +1,186 @@
+"""Ctrl-C in every command (a real SIGINT to a subprocess), the progress shown while a command
+compiles, and the filter that keeps XLA's "Very slow compile?" banner from users."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from conftest import CONFIGS, ROOT
+from helpers import run_cli
+
+DW = CONFIGS / "double_wishbone.toml"
+
+
+def _start(args, cwd):
+    env = {**os.environ, "JAXSUSP_NO_CACHE": "1", "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for(cond, proc, timeout):
+    t0 = time.monotonic()
+    while not cond():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < timeout, f"not reached in {timeout} s"
+        time.sleep(0.2)
+
+
+def _interrupt(proc, within: float):
+    """SIGINT; the exit code, stdout, stderr and the seconds it took to stop."""
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=within + 60)
+    return proc.returncode, out, err, time.monotonic() - t0
+
+
+def _clean(err: str):
+    assert "Traceback" not in err, err
+    assert "Exception ignored" not in err, err
+
+
+@pytest.mark.slow
+def test_sweep_ctrl_c_keeps_finished_cases_and_resumes(tmp_path):
+    out = tmp_path / "out"
+    # The roll & vertical force case compiles its own kernel after parallel travel is
+    # written: the interrupt lands while it compiles.
+    proc = _start(
+        ["jaxsusp.sweep", DW, "--loadcase", "parallel_travel", "roll_vertical_force"]
+        + ["--steps", "3", "--out", out, "--no-plots"],
+        tmp_path,
+    )
+    _wait_for(lambda: (out / "parallel_travel.json").is_file(), proc, timeout=600)
+    code, stdout, err, took = _interrupt(proc, within=10)
+    assert code == 130, (stdout, err)
+    assert took < 10, took  # at once, not when the compilation returns
+    _clean(err)
+    assert "interrupted: 1 of 2 load cases are in" in err and "--resume" in err, err
+    # The finished case is whole; the one that was running left nothing behind.
+    with open(out / "parallel_travel.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == 3
+    assert json.loads((out / "parallel_travel.json").read_text())["name"] == "parallel_travel"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "parallel_travel.csv",
+        "parallel_travel.json",
+        "parallel_travel_compliance.npy",
+    ]
+    r = run_cli(
+        "sweep", DW, "--loadcase", "parallel_travel", "--steps", "3", "--out", out, "--resume"
+    )
+    assert r.returncode == 0 and "skipped (--resume)" in r.stdout, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["jaxsusp.sweep", DW, "--steps", "3", "--out", "out"], "0 of 13 load cases"),
+        (
+            ["jaxsusp.optimize", CONFIGS / "multilink_front.toml", "--out", "out"],
+            "interrupted before the first iteration; nothing written",
+        ),
+    ],
+    ids=["sweep", "optimize"],
+)
+def test_ctrl_c_while_compiling_stops_at_once(args, says, tmp_path):
+    proc = _start(args, tmp_path)
+    # The progress line of the compiling stage is up within seconds of the start.
+    line = ""
+    t0 = time.monotonic()
+    while "compiling" not in line:
+        line = proc.stdout.readline()
+        assert line or proc.poll() is None, proc.communicate()
+    assert time.monotonic() - t0 < 120
+    time.sleep(2)  # tracing
+    code, stdout, err, took = _interrupt(proc, within=10)
+    assert code == 130, (stdout, err)
+    assert took < 10, took
+    _clean(err)
+    assert says in err, err
+    assert not any(p.is_file() for p in (tmp_path / "out").rglob("*")), "files written"
+
+
+@pytest.mark.slow
+def test_doe_ctrl_c_exits_130_and_says_how_to_go_on(tmp_path):
+    proc = _start(
+        ["jaxsusp.doe", CONFIGS / "multilink_front.toml", "--samples", "8", "--out", "out"],
+        tmp_path,
+    )
+    _wait_for(lambda: (tmp_path / "out").is_dir(), proc, timeout=300)
+    time.sleep(2)
+    # The DOE's compilation runs in the main thread: the interrupt is seen when it returns.
+    code, stdout, err, took = _interrupt(proc, within=600)
+    assert code == 130, (stdout, err)
+    _clean(err)
+    assert "interrupted" in err and "same command" in err, err
+
+
+def test_xla_slow_compile_banner_is_filtered_and_other_native_output_kept(tmp_path):
+    # What XLA's compiler writes to file descriptor 2 after two minutes of compiling, with
+    # real native output around it; Python's own stderr is untouched.
+    script = textwrap.dedent(
+        """
+        import os, sys, time
+        from jaxsusp.cli._common import run_command
+
+        def main():
+            os.write(2, b"E1221 03:30:00.1 123 slow_operation_alarm.cc:73] \\n"
+                        b"********************************\\n"
+                        b"[Compiling module jit_f] Very slow compile? If you want to file a "
+                        b"bug, run with envvar XLA_FLAGS=--xla_dump_to=/tmp/foo and attach "
+                        b"the results.\\n"
+                        b"********************************\\n")
+            os.write(2, b"F1221 03:30:01.2 123 cpu_compiler.cc:9] a real native error\\n")
+            print("python stderr", file=sys.stderr)
+            print("stdout")
+            time.sleep(0.5)  # the filter forwards as it reads
+            return 0
+
+        run_command(main)
+        """
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "stdout\n"
+    assert "Very slow compile" not in r.stderr and "****" not in r.stderr, r.stderr
+    assert "slow_operation_alarm" not in r.stderr
+    assert "a real native error" in r.stderr and "python stderr" in r.stderr
+
+
+def test_progress_shows_stage_elapsed_time_and_remaining(capsys):
+    from jaxsusp.cli._common import Bar, clock, ticking
+
+    bar = Bar(width=10, every=0.3)
+    assert not bar.tty  # captured
+    bar.stage("tracing and compiling", 4)
+    time.sleep(1.5)  # nothing drawn: a "still running" line every `every` seconds
+    bar.draw(1, 4, "a")
+    time.sleep(0.2)
+    bar.draw(2, 4, "b")
+    bar.close("done")
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("  [..........] 0/4  tracing and compiling  0 s")
+    assert any("still running" in line and "compiling" in line for line in out[1:-3])
+    assert "1/4  a" in out[-3] and "left" not in out[-3]  # one count: no rate yet
+    assert "2/4  b" in out[-2] and "left" in out[-2]  # about 0.4 s left
+    assert out[-1] == "  done"
+    with ticking("compiling the objective", every=0.3):
+        time.sleep(1.5)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "  compiling the objective ... 0 s"
+    assert "still running" in out[1]
+    assert out[-1].startswith("  compiling the objective: done in")
+    assert [clock(5), clock(65), clock(3725)] == ["5 s", "1 min 05 s", "1 h 02 min"]
