@@ -148,8 +148,12 @@ def test_cli_axle_that_cannot_assemble(tmp_path):
     text = text.replace("uca_rear = [130.0, -430.0, 550.0]", "uca_rear = [130.0, -670.0, 520.0]")
     path = tmp_path / "short_arm.toml"
     path.write_text(text)
-    r = run_cli("sweep", path, "--steps", "6", "--mode", "kinematic")
+    out = tmp_path / "out"
+    r = run_cli("sweep", path, "--steps", "6", "--mode", "kinematic", "--out", out)
     assert r.returncode == 2, r.stdout + r.stderr
+    # The failed case left nothing that looks like a result, and the bar did not count it.
+    assert not any(out.iterdir()), sorted(out.iterdir())
+    assert "] 0/" in r.stdout and "] 6/" not in r.stdout and "  failed" in r.stdout, r.stdout
     assert "Traceback" not in r.stderr
     err = r.stderr.strip()
     assert len(err.splitlines()) == 1, err

@@ -184,3 +184,25 @@ def test_progress_shows_stage_elapsed_time_and_remaining(capsys):
     assert "still running" in out[1]
     assert out[-1].startswith("  compiling the objective: done in")
     assert [clock(5), clock(65), clock(3725)] == ["5 s", "1 min 05 s", "1 h 02 min"]
+
+
+def test_a_case_whose_write_fails_leaves_none_of_its_files(tmp_path, monkeypatch):
+    # A write that fails after the CSV and the matrices (here: the plot) removes them, and an
+    # earlier run's manifest of the case is gone, so --resume does not take it for done.
+    import numpy as np
+
+    from jaxsusp import _plots, loadcase
+    from jaxsusp.cli import sweep
+
+    case = loadcase("travel", "parallel_travel", -10.0, 10.0, 3)
+    (tmp_path / "travel.json").write_text("{}")  # an earlier run's
+    (tmp_path / "other.csv").write_text("kept")
+
+    def broken(*args, **kw):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(_plots, "plot_case", broken)
+    values = {"left": {}, "right": {}, "axle": {}, "rack": {}}
+    with pytest.raises(OSError, match="disk full"):
+        sweep.write_case(tmp_path, case, values, None, np.zeros((3, 18, 18)), True, "", {})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.csv"]
