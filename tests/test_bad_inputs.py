@@ -1145,3 +1145,15 @@ def test_corpus_size():
         + len(API_CASES)
     )
     assert n >= 150, n
+
+
+def test_sweep_reads_a_chrono_file_as_json_not_toml(capsys, tmp_path):
+    # A Chrono file is a config the sweep runs the standard suite on; a broken one is named
+    # as JSON, not as "not valid TOML".
+    code, out, err = run_cli(capsys, "sweep", CHRONO, "--list")
+    assert code == 0, err
+    assert out.splitlines()[0].startswith("parallel_travel")
+    bad = tmp_path / "broken.json"
+    bad.write_text('{"Name": ')
+    code, out, err = run_cli(capsys, "sweep", bad, "--list")
+    check_cli(code, out, err, [str(bad), "not valid JSON"])

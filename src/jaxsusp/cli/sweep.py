@@ -223,13 +223,18 @@ def main(argv=None) -> int:
     from jaxsusp._config import read_toml
     from jaxsusp._equilibrium import EquilibriumError
     from jaxsusp._loadcase_config import check_loadcase_names, loadcases_from_config
-    from jaxsusp._loadcases import MAX_STEPS
+    from jaxsusp._loadcases import MAX_STEPS, default_loadcases
 
     if args.steps is not None and not 2 <= args.steps <= MAX_STEPS:
         return error(f"--steps must be an integer from 2 to {MAX_STEPS}, got {args.steps}")
     try:
-        cfg = read_toml(Path(args.config))
-        cases = loadcases_from_config(cfg)
+        if Path(args.config).suffix.lower() == ".json":  # Chrono data: the standard suite
+            from jaxsusp._chrono import read_json
+
+            read_json(args.config)  # (its errors before anything else)
+            cases = default_loadcases()
+        else:
+            cases = loadcases_from_config(read_toml(Path(args.config)))
         if args.loadcase:
             cases = check_loadcase_names(cases, args.loadcase, args.config)
         if args.list:
