@@ -90,8 +90,12 @@ def test_sweep_ctrl_c_keeps_finished_cases_and_resumes(tmp_path):
             ["jaxsusp.optimize", CONFIGS / "multilink_front.toml", "--out", "out"],
             "interrupted before the first iteration; nothing written",
         ),
+        (
+            ["jaxsusp.paper", "--config", CONFIGS / "multilink_front.toml", "--out", "out"],
+            "interrupted before anything was written",
+        ),
     ],
-    ids=["sweep", "optimize"],
+    ids=["sweep", "optimize", "paper"],
 )
 def test_ctrl_c_while_compiling_stops_at_once(args, says, tmp_path):
     proc = _start(args, tmp_path)

@@ -87,7 +87,7 @@ def run_command(main) -> None:
     try:
         code = main()
     except KeyboardInterrupt:  # outside the command's own handler (e.g. while importing)
-        print("\ninterrupted; nothing was written", file=sys.stderr)
+        print("\ninterrupted (every file written so far is whole)", file=sys.stderr)
         code = INTERRUPTED
     if code == INTERRUPTED:
         sys.stdout.flush()

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from jaxsusp._files import save_figure, write_text
-from jaxsusp.cli._common import error, run_command, start
+from jaxsusp.cli._common import INTERRUPTED, error, in_worker, run_command, start, ticking
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "multilink_front.toml"
 TRAVEL = (-50.0, 50.0)
@@ -393,17 +394,29 @@ def main(argv=None) -> int:
     if (msg := check_out_dir(args.out)) is not None:  # before the sweeps
         return error(msg)
     try:
-        print(f"{args.config}: parallel wheel travel and one-sided braking ...", flush=True)
-        d = run(args.config)
+        print(f"{args.config}: parallel wheel travel and one-sided braking", flush=True)
+        with ticking("solving both load cases (the first time: tracing and compiling; cached)"):
+            d = in_worker(lambda: run(args.config))
     except (jaxsusp.ConfigError, jaxsusp.EquilibriumError) as exc:
         return error(str(exc))
+    except KeyboardInterrupt:
+        print("\ninterrupted before anything was written", file=sys.stderr)
+        return INTERRUPTED
     args.out.mkdir(parents=True, exist_ok=True)
-    figures(d, args.out)
-    write_csv(d, args.out)
-    items = findings(d)
-    write_text(args.out / "findings.json", json.dumps(items, indent=1))
-    md = findings_markdown(items)
-    write_text(args.out / "findings.md", md + "\n")
+    try:
+        figures(d, args.out)
+        write_csv(d, args.out)
+        items = findings(d)
+        write_text(args.out / "findings.json", json.dumps(items, indent=1))
+        md = findings_markdown(items)
+        write_text(args.out / "findings.md", md + "\n")
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted while writing {args.out}/: the files there are whole, but not all "
+            "of them are written; run the command again",
+            file=sys.stderr,
+        )
+        return INTERRUPTED
     print(md)
     n = sum(f["reproduced"] for f in items)
     print(f"\n{n} of {len(items)} findings reproduced; figures in {args.out}/")
