@@ -210,3 +210,42 @@ def test_a_case_whose_write_fails_leaves_none_of_its_files(tmp_path, monkeypatch
     with pytest.raises(OSError, match="disk full"):
         sweep.write_case(tmp_path, case, values, None, np.zeros((3, 18, 18)), True, "", {})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.csv"]
+
+
+def test_an_interrupt_inside_a_gc_callback_is_raised_at_the_next_step():
+    # Python ignores an exception raised in a garbage-collection callback (JAX has one): the
+    # handler then only sets the flag, and the command's next progress call raises it.
+    import gc
+
+    from jaxsusp.cli import _common
+
+    seen = {}
+
+    def callback(phase, info):
+        if "how" not in seen:
+            try:
+                _common._on_sigint(signal.SIGINT, sys._getframe())
+            except KeyboardInterrupt:
+                seen["how"] = "raised"
+            else:
+                seen["how"] = "deferred"
+
+    gc.callbacks.append(callback)
+    try:
+        gc.collect()
+    finally:
+        gc.callbacks.remove(callback)
+    try:
+        assert seen["how"] == "deferred"
+        with pytest.raises(KeyboardInterrupt):
+            _common.check_interrupt()
+        _common.check_interrupt()  # raised once
+    finally:
+        _common.INTERRUPT.clear()
+        _common._caught.clear()
+    try:  # anywhere else: at once
+        with pytest.raises(KeyboardInterrupt):
+            _common._on_sigint(signal.SIGINT, sys._getframe())
+    finally:
+        _common.INTERRUPT.clear()
+        _common._caught.clear()

@@ -97,11 +97,25 @@ def run_command(main) -> None:
 
 
 # Set by the SIGINT handler of run_command. Python raises KeyboardInterrupt wherever the main
-# thread happens to be, and in a garbage-collection callback (JAX has one) it is printed and
-# ignored; the command's waiting loops and progress calls look at this flag, so such an
-# interrupt still stops the command at its next step.
+# thread happens to be, and in a garbage-collection callback (JAX has one) or a __del__ it is
+# printed and ignored. The handler does not raise there; the command's waiting loops and
+# progress calls look at this flag, so such an interrupt still stops the command at its next
+# step.
 INTERRUPT = threading.Event()
 _caught = threading.Event()  # a KeyboardInterrupt has been raised for INTERRUPT
+
+
+def _swallowed_here(frame) -> bool:
+    """Whether an exception raised in `frame` would be ignored: inside a garbage-collection
+    callback or a ``__del__``."""
+    import gc
+
+    ignored = {getattr(cb, "__code__", None) for cb in gc.callbacks}
+    while frame is not None:
+        if frame.f_code in ignored or frame.f_code.co_name == "__del__":
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _on_sigint(signum, frame):
@@ -110,6 +124,8 @@ def _on_sigint(signum, frame):
         sys.stderr.flush()
         os._exit(INTERRUPTED)
     INTERRUPT.set()
+    if _swallowed_here(frame):
+        return  # check_interrupt raises it at the command's next step
     _caught.set()
     raise KeyboardInterrupt
 
