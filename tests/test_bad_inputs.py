@@ -1114,6 +1114,15 @@ def test_checks_keep_transformations_working():
 
     d = jax.vmap(lambda w, r: jaxsusp.Drivers(w, r))(jnp.zeros((4, 2)), jnp.zeros(4))
     assert d.wheel_travel.shape == (4, 2)
+    # A tuple of traced numbers (the benchmarks' parallel travel): stacked, not refused.
+    d = jax.vmap(lambda w: jaxsusp.Drivers((w, w), 0.0))(jnp.arange(3.0))
+    assert d.wheel_travel.shape == (3, 2)
+    lo = jax.vmap(lambda f: jaxsusp.Loads(contact_force=[[f, 0.0, 0.0], [0.0, 0.0, 0.0]]))(
+        jnp.arange(3.0)
+    )
+    assert lo.contact_force.shape == (3, 2, 3)
+    with pytest.raises(jaxsusp.InputError, match="wheel_travel"):
+        jax.vmap(lambda w: jaxsusp.Drivers((w, w, w)))(jnp.arange(3.0))
     lo = jax.jit(lambda f: jaxsusp.Loads(contact_force=f, rack_force=f[0, 0]))(jnp.ones((2, 3)))
     assert lo.contact_force.shape == (2, 3)
     stepped = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), jaxsusp.Loads())

@@ -13,11 +13,23 @@ from jaxtyping import Array, Float
 from ._config import InputError, shown
 
 
+def _holds_jax(value) -> bool:
+    """A JAX array (or tracer), or a list or tuple with one somewhere inside."""
+    if isinstance(value, jax.Array):
+        return True
+    return isinstance(value, (list, tuple)) and any(_holds_jax(v) for v in value)
+
+
 def _array(owner: str, name: str, value, tail: tuple, what: str):
     """`value` as a float array whose shape ends in `tail` (leading axes: a batch, e.g. the
     steps of a sweep), or an :class:`InputError` naming `owner`, `name` and `what` was
     expected. Shapes are checked always (static, under jit and vmap too); values are checked
     to be finite only for Python and NumPy inputs (never a JAX array, traced or not)."""
+    if not isinstance(value, jax.Array) and _holds_jax(value):
+        try:  # e.g. (w, w) of two traced numbers under vmap: stacked, shape only
+            value = jnp.asarray(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{owner}: {name}: expected {what}, got {shown(value)}") from None
     if isinstance(value, jax.Array):  # a JAX array or a tracer: its shape is all we look at
         shape = tuple(value.shape)
         if not jnp.issubdtype(value.dtype, jnp.number) or jnp.issubdtype(
