@@ -148,7 +148,6 @@ def test_xla_slow_compile_banner_is_filtered_and_other_native_output_kept(tmp_pa
             os.write(2, b"F1221 03:30:01.2 123 cpu_compiler.cc:9] a real native error\\n")
             print("python stderr", file=sys.stderr)
             print("stdout")
-            time.sleep(0.5)  # the filter forwards as it reads
             return 0
 
         run_command(main)
@@ -164,13 +163,35 @@ def test_xla_slow_compile_banner_is_filtered_and_other_native_output_kept(tmp_pa
     assert "a real native error" in r.stderr and "python stderr" in r.stderr
 
 
+def test_native_output_of_a_crash_is_not_lost_in_the_filter():
+    # The process dies at once (as when XLA aborts): what it wrote to file descriptor 2
+    # just before still reaches the terminal, since the filter is another process.
+    script = textwrap.dedent(
+        """
+        import os
+        from jaxsusp.cli._common import run_command
+
+        def main():
+            os.write(2, b"F1221 03:30:01.2 123 cpu_compiler.cc:9] Check failed: crash report\\n")
+            os.abort()
+
+        run_command(main)
+        """
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
+    assert r.returncode == -signal.SIGABRT, (r.returncode, r.stderr)
+    assert "Check failed: crash report" in r.stderr, r.stderr
+
+
 def test_progress_shows_stage_elapsed_time_and_remaining(capsys):
     from jaxsusp.cli._common import Bar, clock, ticking
 
     bar = Bar(width=10, every=0.3)
     assert not bar.tty  # captured
     bar.stage("tracing and compiling", 4)
-    time.sleep(1.5)  # nothing drawn: a "still running" line every `every` seconds
+    time.sleep(2.5)  # nothing drawn: a "still running" line every `every` seconds
     bar.draw(1, 4, "a")
     time.sleep(0.2)
     bar.draw(2, 4, "b")
@@ -182,7 +203,7 @@ def test_progress_shows_stage_elapsed_time_and_remaining(capsys):
     assert "2/4  b" in out[-2] and "left" in out[-2]  # about 0.4 s left
     assert out[-1] == "  done"
     with ticking("compiling the objective", every=0.3):
-        time.sleep(1.5)
+        time.sleep(2.5)
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "  compiling the objective ... 0 s"
     assert "still running" in out[1]

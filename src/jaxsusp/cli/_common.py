@@ -43,38 +43,54 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
 _BANNER = ("slow_operation_alarm", "Very slow compile?", "*" * 32)
 
 
+# The filter process: reads the command's native stderr on stdin, writes all but the banner's
+# lines to its stdout (the terminal's stderr). A partial line is forwarded at once unless it
+# may be the start of a banner line.
+_FILTER = r"""
+import os, sys
+marks = [m.encode() for m in sys.argv[1:]]
+buf = b""
+while chunk := os.read(0, 65536):
+    buf += chunk
+    *lines, buf = buf.split(b"\n")
+    out = b"".join(ln + b"\n" for ln in lines if not any(m in ln for m in marks))
+    if buf and not any(m[:8] in buf for m in marks):
+        out, buf = out + buf, b""
+    if out:
+        os.write(1, out)
+if buf:
+    os.write(1, buf)
+"""
+
+
 def filter_native_stderr():
     """Pass what native code (XLA, LLVM) writes to file descriptor 2 through a filter that
-    drops the lines of :data:`_BANNER` and forwards everything else unchanged, as it comes
-    (errors and crash reports included). Python's own ``sys.stderr`` keeps writing to the
-    terminal directly. Called by the command entry points, not by :func:`main` (a test
-    process calling ``main`` keeps its stderr)."""
+    drops the lines of :data:`_BANNER` and forwards everything else unchanged, as it comes.
+    The filter is a separate process (in its own session, so Ctrl-C does not reach it): it
+    drains the pipe after this process ends, so a crash's last messages are not lost with
+    it. Python's own ``sys.stderr`` keeps writing to the terminal directly. Called by the
+    command entry points, not by :func:`main` (a test process calling ``main`` keeps its
+    stderr)."""
     if os.environ.get("JAXSUSP_NATIVE_STDERR") == "1":  # see everything
         return
+    import subprocess
+
+    sys.stderr.flush()
     try:
         saved = os.dup(2)
         r, w = os.pipe()
+        subprocess.Popen(
+            [sys.executable, "-c", _FILTER, *_BANNER],
+            stdin=r,
+            stdout=saved,
+            start_new_session=True,
+        )
+        os.close(r)
         os.dup2(w, 2)
         os.close(w)
     except OSError:
         return
-    sys.stderr.flush()
     sys.stderr = open(saved, "w", buffering=1, encoding=sys.stderr.encoding, closefd=False)
-
-    def forward():
-        buf = b""
-        with open(r, "rb", buffering=0) as pipe:
-            while chunk := pipe.read(65536):
-                buf += chunk
-                *lines, buf = buf.split(b"\n")
-                keep = [ln for ln in lines if not any(b.encode() in ln for b in _BANNER)]
-                out = b"".join(ln + b"\n" for ln in keep)
-                if buf and not any(b.encode()[:8] in buf for b in _BANNER[:1]):
-                    out, buf = out + buf, b""  # a partial line: forward it now
-                if out:
-                    os.write(saved, out)
-
-    threading.Thread(target=forward, daemon=True).start()
 
 
 def run_command(main) -> None:
