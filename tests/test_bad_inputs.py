@@ -9,6 +9,7 @@ exit code 2, and that no traceback is printed. Nothing here compiles a sweep: ev
 refused before any solve.
 """
 
+import importlib
 import os
 import pickle
 
@@ -97,6 +98,30 @@ CONFIG_CASES = [
         ["[wheel] loaded_radius", "expected a number", "313.6 mm"],
     ),
     ("double_wishbone", "loaded_radius = 313.6", "loaded_radius = 0.0", ["positive"]),
+    (
+        "double_wishbone",
+        "[wheel]",
+        '[vehicle]\naxle = "middle"\n\n[wheel]',
+        ["[vehicle] axle", "'front', 'rear'", "'middle'"],
+    ),
+    (
+        "double_wishbone",
+        "[wheel]",
+        "[vehicle]\naxel = 'rear'\n\n[wheel]",
+        ["[vehicle] axel", "did you mean 'axle'"],
+    ),
+    (
+        "double_wishbone",
+        "[wheel]",
+        "[vehicle]\nbrake_front = 1.5\n\n[wheel]",
+        ["[vehicle] brake_front", "between 0 and 1", "1.5"],
+    ),
+    (
+        "double_wishbone",
+        "[wheel]",
+        "[vehicle]\nwheelbase = -2700.0\n\n[wheel]",
+        ["[vehicle] wheelbase", "positive"],
+    ),
     ("double_wishbone", "loaded_radius = 313.6\n", "", ["[wheel] loaded_radius", "missing"]),
     ("double_wishbone", "toe = 0.1", "toe = nan", ["[wheel] toe", "finite"]),
     ("double_wishbone", "toe = 0.1", "toe = 1e400", ["[wheel] toe", "finite"]),
@@ -529,6 +554,16 @@ OPTIMIZE_CASES = [
         "range = [0.0, 5000.0]\nsteps = 11",
         "range = [0.0, 5000.0]\nsteps = 100000",
         ["[[optimize.loadcase]] 'opt_braking' steps", "<= 10000"],
+    ),
+    (
+        'value = "r_k_mm"            # scrub radius of the kinematic steering axis',
+        'value = "anti_squat_pct"',
+        ["[[optimize.target]] #", "'anti_squat_pct' is not a front axle's value", "anti_lift_pct"],
+    ),
+    (
+        'name = "opt_braking"',
+        'name = "opt_travel"',
+        ["[[optimize.loadcase]] #2 name", "duplicate load case name 'opt_travel'", "#1"],
     ),
 ]
 
@@ -1083,6 +1118,19 @@ API_CASES = [
     (
         lambda: jaxsusp.solve(_model(), (0.0, 0.0), loads=jaxsusp.Loads(contact_force=[1, 2, 3])),
         ["contact_force", "(3,)"],
+    ),
+    (
+        lambda: jaxsusp.solve("configs/double_wishbone.toml"),
+        ["jaxsusp.solve", "model", "jaxsusp.load(path)"],
+    ),
+    (lambda: jaxsusp.solve(_model(), loads=5), ["jaxsusp.solve", "loads", "jaxsusp.Loads"]),
+    (
+        lambda: importlib.import_module("jaxsusp._model").Vehicle(axle="middle"),
+        ["jaxsusp.Vehicle", "axle", "'front' or 'rear'", "'middle'"],
+    ),
+    (
+        lambda: jaxsusp.solve(_model(), init=jaxsusp.Loads()),
+        ["jaxsusp.solve", "init", "jaxsusp.State", "Loads"],
     ),
 ]
 

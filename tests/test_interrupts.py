@@ -2,8 +2,10 @@
 compiles, and the filter that keeps XLA's "Very slow compile?" banner from users."""
 
 import csv
+import hashlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -12,6 +14,7 @@ import time
 
 import pytest
 
+import jaxsusp
 from conftest import CONFIGS, ROOT
 from helpers import run_cli
 
@@ -83,21 +86,28 @@ def test_sweep_ctrl_c_keeps_finished_cases_and_resumes(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "args, says",
+    "args, says, left",
     [
-        (["jaxsusp.sweep", DW, "--steps", "3", "--out", "out"], "0 of 13 load cases"),
+        (["jaxsusp.sweep", DW, "--steps", "3", "--out", "out"], "0 of 13 load cases", []),
         (
             ["jaxsusp.optimize", CONFIGS / "multilink_front.toml", "--out", "out"],
             "interrupted before the first iteration; nothing written",
+            [],
         ),
         (
             ["jaxsusp.paper", "--config", CONFIGS / "multilink_front.toml", "--out", "out"],
             "interrupted before anything was written",
+            [],
+        ),
+        (
+            ["jaxsusp.doe", CONFIGS / "multilink_front.toml", "--samples", "8", "--out", "out"],
+            "interrupted: 0 of 8 samples are written",
+            ["study.json"],  # what the study is, so that the same command goes on
         ),
     ],
-    ids=["sweep", "optimize", "paper"],
+    ids=["sweep", "optimize", "paper", "doe"],
 )
-def test_ctrl_c_while_compiling_stops_at_once(args, says, tmp_path):
+def test_ctrl_c_while_compiling_stops_at_once(args, says, left, tmp_path):
     proc = _start(args, tmp_path)
     # The progress line of the compiling stage is up within seconds of the start.
     line = ""
@@ -109,25 +119,82 @@ def test_ctrl_c_while_compiling_stops_at_once(args, says, tmp_path):
     time.sleep(2)  # tracing
     code, stdout, err, took = _interrupt(proc, within=10)
     assert code == 130, (stdout, err)
-    assert took < 10, took
+    assert took < 10, took  # at once, not when the compilation returns
     _clean(err)
     assert says in err, err
-    assert not any(p.is_file() for p in (tmp_path / "out").rglob("*")), "files written"
+    written = sorted(p.name for p in (tmp_path / "out").rglob("*") if p.is_file())
+    assert written == left, written
 
 
 @pytest.mark.slow
-def test_doe_ctrl_c_exits_130_and_says_how_to_go_on(tmp_path):
+def test_doe_ctrl_c_after_a_batch_keeps_it_and_says_how_to_go_on(tmp_path):
+    out = tmp_path / "out"
     proc = _start(
-        ["jaxsusp.doe", CONFIGS / "multilink_front.toml", "--samples", "8", "--out", "out"],
+        # More batches than run before the interrupt (a batch takes about 30 ms).
+        ["jaxsusp.doe", CONFIGS / "multilink_front.toml", "--samples", "2048", "--batch", "2"]
+        + ["--out", out, "--no-plots"],
         tmp_path,
     )
-    _wait_for(lambda: (tmp_path / "out").is_dir(), proc, timeout=300)
-    time.sleep(2)
-    # The DOE's compilation runs in the main thread: the interrupt is seen when it returns.
-    code, stdout, err, took = _interrupt(proc, within=600)
+    _wait_for(lambda: any((out / "chunks").glob("part-*.csv")), proc, timeout=600)
+    code, stdout, err, took = _interrupt(proc, within=10)
     assert code == 130, (stdout, err)
+    assert took < 10, took
     _clean(err)
-    assert "interrupted" in err and "same command" in err, err
+    assert "interrupted" in err and "run the same command to go on" in err, err
+    # Every chunk on disk is whole, and the merged results hold exactly their rows.
+    size = re.search(r"batches of (\d+) on", stdout)  # --batch is per device
+    assert size, stdout
+    chunks = sorted((out / "chunks").glob("part-*.csv"))
+    rows = []
+    for c in chunks:
+        with open(c) as fh:
+            part = list(csv.DictReader(fh))
+        assert len(part) == int(size.group(1)), (c, len(part))
+        rows += part
+    with open(out / "results.csv") as fh:
+        merged = list(csv.DictReader(fh))
+    assert sorted(r["sample"] for r in merged) == sorted(r["sample"] for r in rows)
+    assert 0 < len(merged) < 2048
+    assert f"{len(merged)} of 2048 samples are written" in err, err
+    assert not list((out / "chunks").glob("*.tmp*")), "a partial chunk was left"
+
+
+@pytest.mark.slow
+def test_optimize_ctrl_c_between_iterations_keeps_the_best_design(tmp_path):
+    # Adam with a tiny step: the run would go on for thousands of iterations; a checkpoint
+    # after every one.
+    text = (CONFIGS / "multilink_front.toml").read_text()
+    old = 'method = "lbfgs"            # or "adam"\niterations = 60\ncheckpoint_every = 5\n'
+    assert old in text
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(
+        text.replace(
+            old,
+            'method = "adam"\nlearning_rate = 1e-9\niterations = 100000\ncheckpoint_every = 1\n'
+            "stop_when_met = false\ngtol = 0.0\n",
+        )
+    )
+    out = tmp_path / "out"
+    proc = _start(["jaxsusp.optimize", cfg, "--out", out], tmp_path)
+    _wait_for(lambda: (out / "checkpoint.pkl").is_file(), proc, timeout=600)
+    time.sleep(1)  # a few more iterations
+    code, stdout, err, took = _interrupt(proc, within=10)
+    assert code == 130, (stdout, err)
+    assert took < 10, took
+    _clean(err)
+    m = re.search(r"interrupted at iteration (\d+); the best design so far is written", err)
+    assert m and "--resume" in err, err
+    for name in ("long_optimized.toml", "history.csv", "summary.md", "checkpoint.pkl"):
+        assert (out / name).is_file(), name
+    # The history holds iterations 0 .. N, the checkpoint is at N, the design loads.
+    from jaxsusp._optimize import load_checkpoint
+
+    n = int(m.group(1))
+    with open(out / "history.csv") as fh:
+        assert [int(r["iteration"]) for r in csv.DictReader(fh)] == list(range(n + 1))
+    digest = hashlib.sha256(cfg.read_bytes()).hexdigest() + ":adam"
+    assert load_checkpoint(out / "checkpoint.pkl", digest)["iteration"] == n
+    jaxsusp.load(out / "long_optimized.toml")
 
 
 def test_xla_slow_compile_banner_is_filtered_and_other_native_output_kept(tmp_path):

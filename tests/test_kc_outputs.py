@@ -70,6 +70,25 @@ def test_travel_tangents(model, parallel):
     vl = cp_vel[0]
     assert body == model.wheels[0].carrier
     assert left["anti_dive_pct"] == pytest.approx(-vl[0] / vl[2] * k * veh["brake_front"], rel=2e-3)
+    assert np.isnan(left["anti_squat_pct"])  # a front axle's
+    # The same axle as a rear one (static: only the formulas change, not the solve): anti-lift
+    # under braking from the contact patch's path, anti-squat from the wheel centre's, each
+    # with the rear axle's share and the opposite sign (x is rearward); no anti-dive.
+    import equinox as eqx
+
+    from jaxsusp._model import Vehicle
+
+    rear = eqx.tree_at(
+        lambda m: m.vehicle,
+        model,
+        Vehicle(veh["wheelbase"], veh["cg_height"], 0.65, 0.4, axle="rear"),
+    )
+    back = jaxsusp.characteristics(rear, _state(res, MID))["left"]
+    assert np.isnan(float(back["anti_dive_pct"]))
+    assert float(back["anti_lift_pct"]) == pytest.approx(vl[0] / vl[2] * k * 0.35, rel=2e-3)
+    assert float(back["anti_squat_pct"]) == pytest.approx(dx * k * 0.6, rel=2e-3)
+    for key in (set(back) & set(left)) - {"anti_dive_pct", "anti_lift_pct", "anti_squat_pct"}:
+        assert float(back[key]) == pytest.approx(left[key], rel=1e-9, abs=1e-9, nan_ok=True), key
     # Track change of the tyre contact point (wheel plane) moves with that point's velocity.
     assert _fd(v, "left", "track_change_mm", h) == pytest.approx(-vl[1], rel=2e-2)
     # Roll centre: the front-view lines through each contact patch, normal to its velocity.

@@ -175,13 +175,21 @@ def test_cli_writes_csv_compliance_plots_and_resumes(tmp_path):
         "left_bump_steer_deg_per_mm",
         "rack_force_N",
         "axle_roll_center_height_mm",
-        "eq10_rack_force_N",
+        "eq10_rack_force_change_N",
+        "held_rack_force_change_N",
         "sim_rz_change_deg",
     ):
         assert c in cols, c
     # Every column except the step names its unit.
     units = ("_mm", "_deg", "_N", "_pct", "_Nm", "_kN", "_kNm", "_input")
     assert all(any(u in c for u in units) for c in cols if c != "step"), cols
+    # One sign for every rack force in the file: the held rack's force change (eq. 10 and
+    # simulated) goes the way of the case's own rack force, held by the steering's torsion
+    # bar (softer, so somewhat less).
+    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
+    held, own = col("held_rack_force_change_N"), col("rack_force_N") - col("rack_force_N")[0]
+    assert abs(own[-1]) > 50 and 0.5 < own[-1] / held[-1] < 1.2, (own[-1], held[-1])
+    assert np.max(np.abs(col("eq10_rack_force_change_N") - held)) < 0.01 * np.ptp(held)
     # The compliance matrix in the file is the one of the sweep's step (SI): c6,6.
     c66 = np.array([float(r["left_c66_deg_per_kNm"]) for r in rows])
     np.testing.assert_allclose(np.degrees(C[:, 5, 5]) * 1e3, c66, rtol=1e-8)

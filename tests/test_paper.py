@@ -60,7 +60,7 @@ def test_eq10_and_eq15_along_the_paper_braking_sweep(run):
         rows = list(csv.DictReader(fh))
     col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
     for a, b in (
-        ("eq10_rack_force_N", "sim_rack_force_N"),
+        ("eq10_rack_force_change_N", "held_rack_force_change_N"),
         ("eq15_rz_change_deg", "sim_rz_change_deg"),
     ):
         assert np.max(np.abs(col(a) - col(b))) < 0.01 * np.ptp(col(b))

@@ -177,9 +177,6 @@ def _result(model, n=3, move=None, force=3000.0, force_mode=0.0, converged=True)
     return types.SimpleNamespace(converged=ok, states=states)
 
 
-CASE = types.SimpleNamespace(name="bump")
-
-
 def _rot_x(deg):
     c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
@@ -193,7 +190,7 @@ def dw():
 def _warnings(model, res):
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
-        check_results(model, CASE, res)
+        check_results(model, "load case 'bump'", res)
     return plausibility(rec)
 
 
@@ -275,6 +272,11 @@ def test_travel_past_the_stops_warns_lift_off_and_tables(dw):
     assert fz[0] < 0 and f"left wheel load is {fz[0]:.5g} N" in lift[0], (fz, lift)
     stop = [m for m in msgs if "bump stop" in m]
     assert len(stop) == 2 and all("step 5 of 5" in m and "past its table" in m for m in stop)
+    # jaxsusp.sweep checks its results the same way.
+    with pytest.warns(PlausibilityWarning) as rec:
+        jaxsusp.sweep(dw, np.linspace(-120.0, 120.0, STEPS), name="far sweep")
+    msgs = plausibility(rec)
+    assert any(m.startswith("far sweep, step 5 of 5") and "bump stop" in m for m in msgs), msgs
 
 
 @pytest.mark.slow

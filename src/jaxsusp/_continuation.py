@@ -416,7 +416,7 @@ def run(
         _check(model, res, f"load case '{case.name}'", case.n, (drivers, loads, base))
         from ._plausibility import check_results
 
-        check_results(model, case, res)
+        check_results(model, f"load case '{case.name}'", res)
     return res
 
 
@@ -488,7 +488,7 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> Sweep
             )
         from ._plausibility import check_results
 
-        check_results(model, case, res)
+        check_results(model, f"load case '{case.name}'", res)
     return res
 
 
@@ -555,4 +555,7 @@ def sweep(
     res = continuation(model, drivers, loads, Loads(), max_steps)
     if throw and not _traced(res.C):
         _check(model, res, name, n)
+        from ._plausibility import check_results
+
+        check_results(model, name, res)
     return res

@@ -59,6 +59,7 @@ from jaxtyping import Array, Float, Int
 from . import _assembly as assembly
 from . import _reduced as reduced
 from . import _solver
+from ._config import InputError
 from ._inputs import Drivers, Loads
 from ._model import (
     BATCHED_ELEMENTS,
@@ -671,6 +672,7 @@ def solve(
     **Returns:** a :class:`State`.
     """
     require_float64()
+    _check_arguments(model, loads, init)
     if loads is None:
         loads = Loads()
     by_rack = steering_wheel_angle is None
@@ -687,6 +689,26 @@ def solve(
         elif not bool(state.converged):
             raise EquilibriumError(failure_message(state) + "; " + diagnose(model, state))
     return state
+
+
+def _check_arguments(model, loads, init) -> None:
+    """An :class:`InputError` for a `model`, `loads` or `init` of the wrong type: the error
+    of :func:`solve` where it is called, not a shape error from deep inside the solver."""
+    if not isinstance(model, Model):
+        hint = " (load it first: model = jaxsusp.load(path))" if isinstance(model, str) else ""
+        raise InputError(
+            f"jaxsusp.solve: model: expected a jaxsusp.Model, got {type(model).__name__}{hint}"
+        )
+    if loads is not None and not isinstance(loads, Loads):
+        raise InputError(
+            f"jaxsusp.solve: loads: expected a jaxsusp.Loads, got {type(loads).__name__} "
+            "(e.g. jaxsusp.Loads(contact_force=[[0, 0, 3000], [0, 0, 3000]]))"
+        )
+    if init is not None and not isinstance(init, State):
+        raise InputError(
+            f"jaxsusp.solve: init: expected a jaxsusp.State (what an earlier solve returned), "
+            f"got {type(init).__name__}"
+        )
 
 
 def failure_message(state: State) -> str:

@@ -18,7 +18,10 @@ vertical force increments ``a = Z^-1 v`` (N per m of travel), and moves every DO
   at the contact patch) is ``-v_cp,x / v_cp,z * L / h * brake_front * 100`` % and anti-lift
   (driven wheel, drive torque reacted by the body: force at the wheel centre) is
   ``-v_wc,x / v_wc,z * L / h * drive_front * 100`` %, with wheelbase ``L``, centre-of-gravity
-  height ``h`` and the front axle's shares of braking and drive force from ``[vehicle]``;
+  height ``h`` and the front axle's shares of braking and drive force from ``[vehicle]``; on
+  a rear axle (``[vehicle] axle = "rear"``) anti-lift is braking's, ``+v_cp,x / v_cp,z * L /
+  h * (1 - brake_front) * 100``, and anti-squat acceleration's, ``+v_wc,x / v_wc,z * L / h *
+  (1 - drive_front) * 100`` (:func:`_anti`);
 - axle: roll-centre height is where the front-view lines through each contact patch,
   perpendicular to its velocity in parallel travel (the lines through the wheels' instant
   centres), intersect, measured from the ground under the wheels; roll rate is the roll moment
@@ -72,13 +75,15 @@ FAR = 1000.0  # m: a swing arm longer than this is NaN (the instant centre at in
 
 
 def vehicle(model) -> dict:
-    """Vehicle data for anti-dive / anti-lift and Ackermann (SI; arrays: ``model.vehicle``)."""
+    """Vehicle data for anti-dive / anti-lift / anti-squat and Ackermann (SI; arrays:
+    ``model.vehicle``); ``rear`` is 1.0 for a rear axle, else 0.0 (a Python number: static)."""
     v = model.vehicle
     return {
         "wheelbase": v.wheelbase,
         "cg_height": v.cg_height,
         "brake_front": v.brake_front,
         "drive_front": v.drive_front,
+        "rear": 1.0 if v.axle == "rear" else 0.0,
     }
 
 
@@ -193,6 +198,28 @@ def side_kc(
     return out
 
 
+def _anti(cp: Float[Array, ""], wc: Float[Array, ""], veh: dict) -> dict:
+    """Anti-dive, anti-lift and anti-squat (%) from the side-view path slopes dx/dz of the
+    contact patch (`cp`) and the wheel centre (`wc`) in parallel travel, each times L / h * 100
+    (Adams/Car's definitions for an independent suspension, outboard brakes, inboard drive).
+    Front axle: anti-dive (braking) ``-cp * brake_front``, anti-lift (acceleration)
+    ``-wc * drive_front``; a rear axle's wheel has to move the other way (x is rearward):
+    anti-lift (braking) ``cp * (1 - brake_front)``, anti-squat (acceleration)
+    ``wc * (1 - drive_front)``. The value an axle does not have is NaN."""
+    nan = jnp.full_like(cp, jnp.nan)
+    if veh["rear"]:
+        return {
+            "anti_dive_pct": nan,
+            "anti_lift_pct": cp * (1.0 - veh["brake_front"]),
+            "anti_squat_pct": wc * (1.0 - veh["drive_front"]),
+        }
+    return {
+        "anti_dive_pct": -cp * veh["brake_front"],
+        "anti_lift_pct": -wc * veh["drive_front"],
+        "anti_squat_pct": nan,
+    }
+
+
 def _side_tangents(Cs, R, R_other, spin_axis, tyre_rate, veh) -> dict:
     T, a = _travel(Cs, jnp.array([1.0, 1.0]))
     G = alignment_rows(spin_axis)
@@ -212,8 +239,7 @@ def _side_tangents(Cs, R, R_other, spin_axis, tyre_rate, veh) -> dict:
         "bump_camber_deg_per_mm": G[1] @ w * RAD2DEG * MM,
         "wheel_rate_N_per_mm": wr * MM,
         "ride_rate_N_per_mm": ride * MM,
-        "anti_dive_pct": -v_cp[0] / v_cp[2] * k * veh["brake_front"],
-        "anti_lift_pct": -v[0] / v[2] * k * veh["drive_front"],
+        **_anti(v_cp[0] / v_cp[2] * k, v[0] / v[2] * k, veh),
         "aligning_torque_steer_deg_per_kNm": Cs[5] @ torque * per_kN,
         "aligning_torque_camber_deg_per_kNm": Cs[3] @ torque * per_kN,
         "lateral_force_steer_deg_per_kN": Cs[5] @ lateral * per_kN,

@@ -49,15 +49,15 @@ OPPOSED_TYPES = ("lateral", "aligning_torque")  # the rig's "opposed" tests
 
 # (CSV column of the swept input, axis label)
 INPUTS = {
-    "parallel_travel": ("wheel_travel_mm", "wheel travel [mm]"),
-    "opposite_travel": ("wheel_travel_mm", "left wheel travel (right opposite) [mm]"),
-    "single_travel": ("wheel_travel_mm", "wheel travel [mm]"),
+    "parallel_travel": ("wheel_travel_mm", "wheel travel, + bump [mm]"),
+    "opposite_travel": ("wheel_travel_mm", "left wheel travel, + bump (right opposite) [mm]"),
+    "single_travel": ("wheel_travel_mm", "wheel travel, + bump [mm]"),
     "roll_vertical_force": ("roll_angle_deg", "roll angle, left wheel up [deg]"),
-    "braking": ("braking_force_N", "braking force at the contact patch [N]"),
-    "traction": ("traction_force_N", "traction force at the wheel centre [N]"),
-    "lateral": ("lateral_force_N", "lateral force at the contact patch (+y) [N]"),
+    "braking": ("braking_force_N", "braking force at the contact patch (rearward, +x) [N]"),
+    "traction": ("traction_force_N", "traction force at the wheel centre (forward, −x) [N]"),
+    "lateral": ("lateral_force_N", "lateral force at the contact patch (+y, to the right) [N]"),
     "aligning_torque": ("aligning_torque_Nm", "aligning torque (about +z) [N·m]"),
-    "vertical_force": ("vertical_force_N", "extra vertical wheel load [N]"),
+    "vertical_force": ("vertical_force_N", "extra vertical wheel load, + up [N]"),
 }
 OPPOSED_LABELS = {
     "lateral": "opposed lateral force, left +y [N]",

@@ -359,7 +359,8 @@ class Wheel(eqx.Module):
         return s_left if self.side == "left" else s_left * jnp.array([1.0, -1.0, 1.0])
 
 
-# ``[vehicle]`` defaults (SI): what anti-dive / anti-lift and the Ackermann error need.
+# ``[vehicle]`` defaults (SI): what anti-dive / anti-lift / anti-squat and the Ackermann
+# error need; the axle is a front axle unless ``axle = "rear"``.
 DEFAULT_VEHICLE = {
     "wheelbase": 2.765,  # m
     "cg_height": 0.55,  # m
@@ -368,16 +369,28 @@ DEFAULT_VEHICLE = {
 }
 
 
+AXLES = ("front", "rear")
+
+
 class Vehicle(eqx.Module):
     """The vehicle around the axle (``[vehicle]``; SI): data, so differentiable and shared by
-    one compilation whatever the values."""
+    one compilation whatever the values; `axle` (``"front"`` or ``"rear"``: which formulas
+    of anti-dive, anti-lift and anti-squat apply) is static."""
 
     wheelbase: Float[Array, ""]
     cg_height: Float[Array, ""]
     brake_front: Float[Array, ""]
     drive_front: Float[Array, ""]
+    axle: str = eqx.field(static=True)
 
-    def __init__(self, wheelbase=None, cg_height=None, brake_front=None, drive_front=None):
+    def __init__(
+        self, wheelbase=None, cg_height=None, brake_front=None, drive_front=None, axle="front"
+    ):
+        if axle not in AXLES:
+            from ._config import InputError
+
+            raise InputError(f"jaxsusp.Vehicle: axle: expected 'front' or 'rear', got {axle!r}")
+        self.axle = axle
         d = DEFAULT_VEHICLE
         self.wheelbase = jnp.asarray(d["wheelbase"] if wheelbase is None else wheelbase, float)
         self.cg_height = jnp.asarray(d["cg_height"] if cg_height is None else cg_height, float)

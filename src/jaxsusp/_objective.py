@@ -119,7 +119,14 @@ TARGET_KEYS = (
 )
 
 
-def parse_targets(sec: Section, cases: dict) -> tuple:
+# The value each axle does not have (NaN in its results), and what it has instead.
+AXLE_ONLY = {
+    "front": ("anti_squat_pct", "anti_dive_pct (braking) and anti_lift_pct (acceleration)"),
+    "rear": ("anti_dive_pct", "anti_lift_pct (braking) and anti_squat_pct (acceleration)"),
+}
+
+
+def parse_targets(sec: Section, cases: dict, axle: str = "front") -> tuple:
     raw = sec.data.get("target")
     if raw is None:
         raise sec.error("target", "missing: give one or more [[optimize.target]] tables")
@@ -144,6 +151,14 @@ def parse_targets(sec: Section, cases: dict) -> tuple:
                 c = get_close_matches(key, known, n=1)
                 hint = f" (did you mean '{c[0]}'?)" if c else ""
                 raise t.error("value", f"unknown value {key!r}{hint}")
+            missing, has = AXLE_ONLY[axle]
+            if key == missing:
+                default = " (the default)" if axle == "front" else ""
+                raise t.error(
+                    "value",
+                    f"{key!r} is not a {axle} axle's value: this is a {axle} axle ([vehicle] "
+                    f"axle = {axle!r}{default}), which has {has}",
+                )
         case_name = t.string("loadcase")
         if case_name not in cases:
             raise t.error(
@@ -271,13 +286,23 @@ def apply_boxes(sec: Section, variables: tuple) -> tuple:
 
 
 def optimisation_cases(sec: Section, cfg: Section) -> dict:
-    """The load cases targets may name: ``[[optimize.loadcase]]``, then the config's own."""
+    """The load cases targets may name: ``[[optimize.loadcase]]``, then the config's own (an
+    ``[[optimize.loadcase]]`` takes the place of the config's case of its name; two of them
+    with one name are refused)."""
     cases = {c.name: c for c in loadcases_from_config(cfg)}
     raw = sec.data.get("loadcase", [])
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise sec.error("loadcase", "expected [[optimize.loadcase]] tables")
+    own: dict = {}
     for n, data in enumerate(raw):
-        c = parse_case(Section(data, f"[[optimize.loadcase]] #{n + 1}", sec.file))
+        where = f"[[optimize.loadcase]] #{n + 1}"
+        c = parse_case(Section(data, where, sec.file))
+        if c.name in own:
+            raise Section(data, where, sec.file).error(
+                "name",
+                f"duplicate load case name {c.name!r} (also [[optimize.loadcase]] #{own[c.name]})",
+            )
+        own[c.name] = n + 1
         cases[c.name] = c
     return cases
 
@@ -530,7 +555,7 @@ def load_problem(path, settings_override=None):
     variables = parse_variables(sec, cfg, model)
     variables = apply_boxes(sec, variables)
     cases = optimisation_cases(sec, cfg)
-    targets = parse_targets(sec, cases)
+    targets = parse_targets(sec, cases, model.vehicle.axle)
     links = parse_links(sec, cfg)
     bushings = parse_bushing_limits(sec, cfg, model)
     design = Design(cfg, model, variables)

@@ -314,14 +314,24 @@ OUTPUTS = (
         "side",
         "%",
         "anti-dive [%]",
-        "braking at the contact patch (outboard brakes), with [vehicle]'s brake share",
+        "front axle: braking at the contact patch (outboard brakes), with [vehicle]'s brake "
+        "share; NaN on a rear axle",
     ),
     _o(
         "anti_lift_pct",
         "side",
         "%",
         "anti-lift [%]",
-        "drive force at the wheel centre, with [vehicle]'s drive share",
+        "front axle: drive force at the wheel centre, with [vehicle]'s drive share; rear axle: "
+        "braking at the contact patch, with the rear brake share (1 - brake_front)",
+    ),
+    _o(
+        "anti_squat_pct",
+        "side",
+        "%",
+        "anti-squat [%]",
+        "rear axle: drive force at the wheel centre (inboard drive), with the rear drive share "
+        "(1 - drive_front); NaN on a front axle",
     ),
     _o(
         "aligning_torque_steer_deg_per_kNm",

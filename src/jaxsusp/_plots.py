@@ -137,6 +137,21 @@ def _eq10_15_levers(xlabel: str) -> tuple:
     return "lever_k", "lever_e", 1.0
 
 
+def eq10_15_columns(e: dict) -> dict:
+    """The CSV columns of a :func:`jaxsusp.eq10_15` result, in the sign of the table's
+    ``rack_force_N`` (the steering system's force on the rack, + toward +y): the change of
+    the held rack's force, simulated and from eq. 10 (the negative of the tie rods' force
+    that :func:`jaxsusp.eq10_15` returns for a left-side case), and the wheel's rotation about
+    z from the first step, simulated and from eq. 15 (as returned)."""
+    s = -eq10_15_side_sign(e)
+    return {
+        "held_rack_force_change_N": s * np.asarray(e["rack_force_sim_N"], float),
+        "eq10_rack_force_change_N": s * np.asarray(e["rack_force_eq10_N"], float),
+        "sim_rz_change_deg": np.asarray(e["rz_change_sim_deg"], float),
+        "eq15_rz_change_deg": np.asarray(e["rz_change_eq15_deg"], float),
+    }
+
+
 def eq10_15_figure(e: dict, xlabel: str, title: str):
     """Eq. 10 and 15 beside the simulation, in the sign conventions of the K&C figure: the
     rack force as the steering's force on the rack (+ toward +y, :data:`RACK_FORCE_LABEL`;

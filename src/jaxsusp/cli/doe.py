@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,7 +37,17 @@ import numpy as np
 
 from jaxsusp._doe import Evaluator, Study, rows, study_meta, target_labels, unit_samples
 from jaxsusp._files import write_text
-from jaxsusp.cli._common import INTERRUPTED, OK, Bar, error, run_command, start, table_md
+from jaxsusp.cli._common import (
+    INTERRUPT,
+    INTERRUPTED,
+    OK,
+    Bar,
+    error,
+    in_worker,
+    run_command,
+    start,
+    table_md,
+)
 
 
 def _parser():
@@ -132,12 +143,20 @@ def settings_from(args, cfg):
     return s
 
 
-def run_study(study, problem, design, evaluator, z, *, progress=None, writer=True) -> dict:
+def run_study(
+    study, problem, design, evaluator, z, *, progress=None, writer=True, stop=None, lock=None
+) -> dict:
     """Evaluate every sample of `z` (all of the study's) not yet in `study`, a batch at a time.
 
     Each batch is written as one chunk before the next starts. Returns counts; raises
-    KeyboardInterrupt through (the chunks written so far are complete)."""
+    KeyboardInterrupt through (the chunks written so far are complete). Run in a worker
+    thread, `stop` (an event) ends it before the next chunk is written and `lock` is held
+    while one is written, so that the main thread can wait for a chunk in flight."""
+    import contextlib
+
     import jax
+
+    lock = lock if lock is not None else contextlib.nullcontext()
 
     n = len(z)
     if writer:
@@ -167,7 +186,10 @@ def run_study(study, problem, design, evaluator, z, *, progress=None, writer=Tru
 
                 curves = _flat_curves(out["curves"])
                 curves["sample"] = idx
-            study.write_chunk(number, cols, table, curves)
+            with lock:
+                if stop is not None and stop.is_set():
+                    raise KeyboardInterrupt
+                study.write_chunk(number, cols, table, curves)
         number += 1
         count["done"] += len(idx)
         count["new"] += len(idx)
@@ -301,6 +323,7 @@ def main(argv=None) -> int:
     )
     bar = None
     interrupted = False
+    writing = threading.Lock()
     try:
         if writer:
             done, _ = study.done()
@@ -314,9 +337,24 @@ def main(argv=None) -> int:
             bar.stage(
                 "tracing and compiling the batched sweeps (cached for later runs)", settings.samples
             )
-        count = run_study(study, problem, design, ev, z, progress=bar, writer=writer)
+        # In a worker thread, so that Ctrl-C is seen at once, also while compiling; a chunk
+        # being written when it comes is finished first, and none is started after it.
+        count = in_worker(
+            lambda: run_study(
+                study,
+                problem,
+                design,
+                ev,
+                z,
+                progress=bar,
+                writer=writer,
+                stop=INTERRUPT,
+                lock=writing,
+            )
+        )
     except KeyboardInterrupt:
         interrupted = True
+        writing.acquire()
     except jaxsusp.ConfigError as exc:
         return error(str(exc))
     finally:
@@ -324,7 +362,8 @@ def main(argv=None) -> int:
             bar.close()
     if not writer:
         return INTERRUPTED if interrupted else OK
-    table = study.merge(meta["columns"])
+    # No rows yet (interrupted in the first batch): no results file that looks like a study.
+    table = study.merge(meta["columns"]) if study.chunk_files() else []
     if table:
         write_summary(out, args.config, problem, table, settings.samples, study.meta)
         if not args.no_plots:

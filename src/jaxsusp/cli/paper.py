@@ -337,7 +337,7 @@ def figures(d: dict, out: Path):
             (eq["rack_force_sim_N"], "-o", "simulated (rack held)"),
             (eq["rack_force_eq10_N"], "--x", "eq. 10: ∫ r_k / i_steer dF"),
         ],
-        "rack force change [N]",
+        "rack force change [N]\n(the tie rods' force on the held rack, eq. 10's sign)",
         "rack force, one-sided braking",
     )
     braking_fig(
@@ -371,14 +371,12 @@ def figures(d: dict, out: Path):
 def write_csv(d: dict, out: Path):
     from jaxsusp._files import write_columns as _write
     from jaxsusp._outputs import table_columns
+    from jaxsusp._plots import eq10_15_columns
 
     cols = {"wheel_travel_mm_input": d["travel_mm"], **table_columns(d["travel"])}
     _write(out / "paper_travel.csv", cols)
     cols = {"braking_force_N_input": d["force_N"], **table_columns(d["braking"])}
-    cols["eq10_rack_force_N"] = d["eq"]["rack_force_eq10_N"]
-    cols["sim_rack_force_N"] = d["eq"]["rack_force_sim_N"]
-    cols["eq15_rz_change_deg"] = d["eq"]["rz_change_eq15_deg"]
-    cols["sim_rz_change_deg"] = d["eq"]["rz_change_sim_deg"]
+    cols.update(eq10_15_columns(d["eq"]))
     _write(out / "paper_braking.csv", cols)
 
 

@@ -6,7 +6,9 @@ For every load case (the config's ``[[loadcase]]`` tables, or the standard suite
 - ``NAME.csv``: one row per step: the swept input, then every value of both wheels
   (``left_r_k_mm``, ``right_toe_deg``, ...), the rack (``rack_force_N``, ...) and the axle
   (``axle_roll_center_height_mm``, ...); for one-sided braking, lateral and vertical force cases
-  also the paper's eq. 10 / 15 beside the simulation (``eq10_rack_force_N``, ...);
+  also the paper's eq. 10 / 15 beside the simulation (``eq10_rack_force_change_N`` against
+  ``held_rack_force_change_N``, in the sign of ``rack_force_N``; ``eq15_rz_change_deg``
+  against ``sim_rz_change_deg``);
 - ``NAME_compliance.npy``: the compliance matrices, shape (steps, 18, 18), SI;
 - ``NAME.png``: the values against the swept input, left and right overlaid (and
   ``NAME_eq10_15.png``);
@@ -174,15 +176,12 @@ def write_case(out: Path, case, values, eq, C, plots: bool, label: str = "", rec
     fails or is interrupted removes the case's files written so far: a case is in `out`
     whole or not at all."""
     from jaxsusp._outputs import table_columns
-    from jaxsusp._plots import panel_kind, plot_case, plot_eq10_15
+    from jaxsusp._plots import eq10_15_columns, panel_kind, plot_case, plot_eq10_15
 
     cols = {case.input_column + "_input": np.asarray(case.values, float)}
     cols.update(table_columns(values))
     if eq is not None:
-        cols["eq10_rack_force_N"] = eq["rack_force_eq10_N"]
-        cols["sim_rack_force_N"] = eq["rack_force_sim_N"]
-        cols["eq15_rz_change_deg"] = eq["rz_change_eq15_deg"]
-        cols["sim_rz_change_deg"] = eq["rz_change_sim_deg"]
+        cols.update(eq10_15_columns(eq))
     try:
         # The manifest of an earlier run goes first: until this case's is written, --resume
         # does not take the folder's files of this case for done.

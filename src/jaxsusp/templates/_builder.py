@@ -446,12 +446,15 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
 
 
 def _vehicle(cfg: Section) -> Vehicle:
-    """``[vehicle]``: data used only by anti-dive / anti-lift and the Ackermann error."""
+    """``[vehicle]``: data used only by anti-dive / anti-lift / anti-squat and the Ackermann
+    error; ``axle`` says whether the axle is the front or the rear one."""
     sec = cfg.table("vehicle")
     if sec is None:
         return Vehicle()
-    sec.check_keys(("wheelbase", "cg_height", "brake_front", "drive_front"))
-    out = {}
+    sec.check_keys(("wheelbase", "cg_height", "brake_front", "drive_front", "axle"))
+    out: dict = {}
+    if sec.has("axle"):
+        out["axle"] = sec.string("axle", choices=("front", "rear"))
     for key in ("wheelbase", "cg_height"):
         if sec.has(key):
             out[key] = sec.number(key, positive=True) * MM
