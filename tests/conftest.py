@@ -48,14 +48,47 @@ DEVICES = 4
 _device_node = []  # the controller's worker with DEVICES devices (at most one, alive)
 
 
+# XLA:CPU's legacy elemental emitters instead of its MLIR fusion emitters: the suite is nearly
+# all compilation, and they compile it in about 0.63x the CPU time (tests/test_eq10_15.py
+# paired with the default, 0.70x wall; peak memory lower) for the same results and slower
+# runs of the compiled code. Only where this jaxlib knows the flag (an unknown XLA flag
+# aborts the process): one probe per run, by the controller; JAXSUSP_TEST_XLA_DEFAULTS=1
+# tests XLA's defaults instead.
+FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
+
+
+def _fast_compile_flags() -> list:
+    if os.environ.get("JAXSUSP_TEST_XLA_DEFAULTS"):
+        return []
+    known = os.environ.get("JAXSUSP_TEST_FAST_COMPILE")
+    if known is None:
+        import subprocess
+        import sys
+
+        try:
+            r = subprocess.run(
+                [sys.executable, "-c", "import jax; jax.devices()"],
+                env={**os.environ, "XLA_FLAGS": FAST_COMPILE, "JAX_PLATFORMS": "cpu"},
+                capture_output=True,
+                timeout=120,
+            )
+            known = "1" if r.returncode == 0 else "0"
+        except subprocess.TimeoutExpired:
+            known = "0"
+        os.environ["JAXSUSP_TEST_FAST_COMPILE"] = known  # the workers inherit it
+    return [FAST_COMPILE] if known == "1" else []
+
+
 def pytest_configure(config):
     n = getattr(config, "workerinput", {}).get("jaxsusp_cpu_devices", DEVICES)
     flags = [
         f
         for f in os.environ.get("XLA_FLAGS", "").split()
-        if not f.startswith("--xla_force_host_platform_device_count=")
+        if not f.startswith("--xla_force_host_platform_device_count=") and f != FAST_COMPILE
     ]
-    os.environ["XLA_FLAGS"] = " ".join([*flags, f"--xla_force_host_platform_device_count={n}"])
+    os.environ["XLA_FLAGS"] = " ".join(
+        [*flags, *_fast_compile_flags(), f"--xla_force_host_platform_device_count={n}"]
+    )
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -221,3 +254,7 @@ def pytest_terminal_summary(terminalreporter):
             terminalreporter.write_line(f"{nodeid}: {again}")
         if _crashes_recovered():
             terminalreporter.write_line("every one passed when run again: the run passes")
+
+
+def pytest_report_header(config):
+    return f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')}"
