@@ -153,8 +153,8 @@ def characteristics(
     ``loaded_radius_mm``, ``vertical_force_N`` (jack or tyre force), ``wheel_recession_mm``
     (wheel-centre x from design, + rearward), ``track_change_mm`` (tyre contact point, + outward;
     the contact point is ``R`` straight down in the wheel plane), and the K&C tangents of
-    :mod:`jaxsusp._kc` (bump steer and camber, wheel and ride rate, anti-dive, anti-lift, anti-squat,
-    compliance steer and camber). Rack keys (:data:`RACK_KEYS`): ``rack_travel_mm``,
+    :mod:`jaxsusp._kc` (bump steer and camber, wheel and ride rate, anti-dive, anti-lift,
+    anti-squat, compliance steer and camber). Rack keys (:data:`RACK_KEYS`): ``rack_travel_mm``,
     ``rack_force_N`` (force of the steering system on the rack, +y),
     ``steering_wheel_angle_deg``, ``torsion_bar_torque_Nm``. Axle keys:
     ``roll_center_height_mm``, ``roll_center_y_mm``, ``roll_rate_Nmm_per_deg``, ``track_mm``
