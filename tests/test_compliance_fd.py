@@ -94,6 +94,7 @@ def test_compliance_is_symmetric(case):
 
 def test_mirror_symmetric_axle_has_equal_sides(case):
     name, model, state, C, _ = case
+    from jaxsusp._objective import AXLE_ONLY
     from jaxsusp._outputs import BY_KEY
 
     cv = jaxsusp.characteristics(model, state)
@@ -102,8 +103,9 @@ def test_mirror_symmetric_axle_has_equal_sides(case):
             assert key not in cv["left"], key
             continue
         left, right = float(cv["left"][key]), float(cv["right"][key])
-        if np.isnan(left) and np.isnan(right):  # not defined on both sides (no bar)
-            assert key == "arb_link_motion_ratio_mm_per_mm", (name, key)
+        if np.isnan(left) and np.isnan(right):  # not defined (no bar; not this axle's)
+            lacks = AXLE_ONLY[model.vehicle.axle][0]
+            assert key in ("arb_link_motion_ratio_mm_per_mm", lacks), (name, key)
             continue
         if key == "wheel_center_y_mm":
             left = -left

@@ -82,6 +82,7 @@ ADDED = {
     "arb_link_motion_ratio_mm_per_mm",
     "force_roll_center_height_mm",
     "force_roll_center_y_mm",
+    "anti_squat_pct",
 }
 RENAMED = {
     "kpi_k_deg": "kpi_deg",
