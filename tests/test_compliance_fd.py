@@ -94,8 +94,7 @@ def test_compliance_is_symmetric(case):
 
 def test_mirror_symmetric_axle_has_equal_sides(case):
     name, model, state, C, _ = case
-    from jaxsusp._objective import AXLE_ONLY
-    from jaxsusp._outputs import BY_KEY
+    from jaxsusp._outputs import AXLE_ONLY, BY_KEY
 
     cv = jaxsusp.characteristics(model, state)
     for key in jaxsusp.SIDE_KEYS:

@@ -39,6 +39,7 @@ from ._equilibrium import (
     State,
     _solve_factored,
     blank_factors,
+    check_model,
     complete_multipliers,
     design_state,
     diagnose,
@@ -327,14 +328,6 @@ def _traced(x) -> bool:
     return isinstance(x, jax.core.Tracer)
 
 
-def _check_model(who: str, model):
-    if not isinstance(model, Model):
-        hint = " (load it first: model = jaxsusp.load(path))" if isinstance(model, str) else ""
-        raise InputError(
-            f"{who}: model: expected a jaxsusp.Model, got {type(model).__name__}{hint}"
-        )
-
-
 def _steps_array(who: str, name: str, value, ndims: tuple, what: str):
     """`value` as a float array of `ndims` dimensions (shape only for JAX arrays, finite
     numbers too for Python and NumPy inputs), or an :class:`InputError`."""
@@ -378,7 +371,7 @@ def run(
     does not depend on the path to it, so the result equals the unchunked one to the solver's
     tolerance.
     """
-    _check_model("jaxsusp.run", model)
+    check_model("jaxsusp.run", model)
     if not isinstance(case, LoadCase):
         raise InputError(
             f"jaxsusp.run: case: expected a jaxsusp.LoadCase (jaxsusp.loadcase(...) or "
@@ -515,7 +508,7 @@ def sweep(
     **Returns:** a :class:`SweepResult`. For the standard load cases see :func:`run`.
     """
     who = "jaxsusp.sweep"
-    _check_model(who, model)
+    check_model(who, model)
     wt = _steps_array(
         who, "wheel_travel", wheel_travel, (1, 2), "(n,) parallel or (n, 2) left/right travel (mm)"
     )

@@ -691,14 +691,19 @@ def solve(
     return state
 
 
-def _check_arguments(model, loads, init) -> None:
-    """An :class:`InputError` for a `model`, `loads` or `init` of the wrong type: the error
-    of :func:`solve` where it is called, not a shape error from deep inside the solver."""
+def check_model(who: str, model) -> None:
+    """An :class:`InputError` naming `who` unless `model` is a :class:`Model`."""
     if not isinstance(model, Model):
         hint = " (load it first: model = jaxsusp.load(path))" if isinstance(model, str) else ""
         raise InputError(
-            f"jaxsusp.solve: model: expected a jaxsusp.Model, got {type(model).__name__}{hint}"
+            f"{who}: model: expected a jaxsusp.Model, got {type(model).__name__}{hint}"
         )
+
+
+def _check_arguments(model, loads, init) -> None:
+    """An :class:`InputError` for a `model`, `loads` or `init` of the wrong type: the error
+    of :func:`solve` where it is called, not a shape error from deep inside the solver."""
+    check_model("jaxsusp.solve", model)
     if loads is not None and not isinstance(loads, Loads):
         raise InputError(
             f"jaxsusp.solve: loads: expected a jaxsusp.Loads, got {type(loads).__name__} "

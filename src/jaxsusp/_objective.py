@@ -31,7 +31,7 @@ from ._linalg import plain_model
 from ._loadcase_config import loadcases_from_config, parse_case
 from ._loadcases import stacked
 from ._model import Bushing, batch_deflection, extended
-from ._outputs import AXLE_KEYS, BY_KEY, RACK_KEYS, SIDE_KEYS
+from ._outputs import AXLE_KEYS, AXLE_ONLY, BY_KEY, RACK_KEYS, SIDE_KEYS
 
 if TYPE_CHECKING:
     from ._design import Design
@@ -117,13 +117,6 @@ TARGET_KEYS = (
     "scale",
     "range",
 )
-
-
-# The value each axle does not have (NaN in its results), and what it has instead.
-AXLE_ONLY = {
-    "front": ("anti_squat_pct", "anti_dive_pct (braking) and anti_lift_pct (acceleration)"),
-    "rear": ("anti_dive_pct", "anti_lift_pct (braking) and anti_squat_pct (acceleration)"),
-}
 
 
 def parse_targets(sec: Section, cases: dict, axle: str = "front") -> tuple:

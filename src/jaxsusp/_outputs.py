@@ -687,3 +687,11 @@ def table_columns(values: dict) -> dict:
             name = f"{group}_{k}" if group in ("left", "right", "axle") else k
             out[name] = np.asarray(values[group][k])
     return out
+
+
+# The value each axle (``[vehicle] axle``) does not have (NaN in its results), and what it
+# has instead.
+AXLE_ONLY = {
+    "front": ("anti_squat_pct", "anti_dive_pct (braking) and anti_lift_pct (acceleration)"),
+    "rear": ("anti_dive_pct", "anti_lift_pct (braking) and anti_squat_pct (acceleration)"),
+}

@@ -311,16 +311,15 @@ def _preloaded(model: Model) -> bool:
     return False
 
 
-def check_results(model: Model, where: str, res) -> None:
+def check_results(model: Model, name: str, res) -> None:
     """Warn (:class:`PlausibilityWarning`) on what a converged load case or sweep computed but
     is not physical: a wheel load below zero, bushing deflections beyond the limits or their
     tables, stops past their tables. One warning per element and kind, at its worst step;
-    `where` names the sweep (``load case 'NAME'``)."""
+    `name` names the sweep (``load case 'NAME'``)."""
     ok = np.asarray(res.converged).reshape(-1)
     if not np.any(ok):
         return
     n = ok.shape[0]
-    name = where
 
     def at(k):
         return f"{name}, step {k + 1} of {n}"
