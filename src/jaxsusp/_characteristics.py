@@ -42,13 +42,24 @@ from ._compliance import arb_links, compliance_matrix, damper_lines, mirrored
 from ._equilibrium import State, loaded_radius
 from ._kc import axle_kc, locked_twist, side_kc, toe_camber, vehicle
 from ._model import Model
-from ._outputs import BY_KEY, SIDE_KEYS
+from ._outputs import BY_KEY, model_keys
 from ._units import DEG, MM, RAD2DEG
 
 
-def steering_axis_values(C: Float[Array, "18 18"], R: Float[Array, ""]) -> dict:
-    """Kinematic and elastic steering-axis values from a left-wheel ``C`` (SI) and ``R`` (m)."""
+def steering_axis_values(
+    C: Float[Array, "18 18"], R: Float[Array, ""], steered: bool = True
+) -> dict:
+    """Kinematic and elastic steering-axis values from a left-wheel ``C`` (SI) and ``R`` (m);
+    without `steered` (an axle without a rack) the elastic ones alone."""
     c = lambda i, j: C[i - 1, j - 1]  # noqa: E731  (1-based, as printed in the paper)
+    elastic = {
+        "r_e_mm": (c(6, 1) - c(6, 5) * R) / c(6, 6) / MM,
+        "n_e_mm": (c(6, 2) + c(6, 4) * R) / c(6, 6) / MM,
+        "p_e_mm": -c(6, 3) / c(6, 6) / MM,
+        "c66_deg_per_kNm": c(6, 6) * RAD2DEG * 1e3,
+    }
+    if not steered:
+        return elastic
     out = {
         "r_k_mm": (c(14, 1) - c(14, 5) * R) / c(14, 6) / MM,
         "n_k_mm": (c(14, 2) + c(14, 4) * R) / c(14, 6) / MM,
@@ -56,10 +67,7 @@ def steering_axis_values(C: Float[Array, "18 18"], R: Float[Array, ""]) -> dict:
         "kingpin_offset_k_mm": c(14, 1) / c(14, 6) / MM,
         "caster_offset_k_mm": c(14, 2) / c(14, 6) / MM,
         "i_steer_mm_per_deg": c(14, 14) / c(6, 14) / MM * DEG,
-        "r_e_mm": (c(6, 1) - c(6, 5) * R) / c(6, 6) / MM,
-        "n_e_mm": (c(6, 2) + c(6, 4) * R) / c(6, 6) / MM,
-        "p_e_mm": -c(6, 3) / c(6, 6) / MM,
-        "c66_deg_per_kNm": c(6, 6) * RAD2DEG * 1e3,
+        **elastic,
     }
     # Screw axis of the steering motion: wheel twist per unit rack force.
     w = C[3:6, 13]
@@ -167,9 +175,11 @@ def characteristics(
         Cx, C = C, C[:18, :18]
     out = {}
     veh = vehicle(model)
-    gain = model.steering.gain()
+    steered = model.steered
+    gain = model.steering.gain() if steered else None
     radii = jnp.stack([loaded_radius(model, i, state.vertical_force[i]) for i in range(2)])
     cps = []
+    keys = model_keys(steered, "side")
     for i, side in enumerate(("left", "right")):
         w = model.wheels[i]
         Cs = C if side == "left" else mirrored(C)
@@ -178,7 +188,7 @@ def characteristics(
         wc0 = model.points[w.center_key]
         z0 = wc0[2]
         R = radii[i]
-        vals = steering_axis_values(Cs, R)
+        vals = steering_axis_values(Cs, R, steered)
         s = spin_axis(model, state, i)
         vals["toe_deg"], vals["camber_deg"] = toe_camber(s) * RAD2DEG
         other = model.wheels[1 - i]
@@ -193,7 +203,8 @@ def characteristics(
         vals["wheel_recession_mm"] = (wc[0] - wc0[0]) / MM
         mir = jnp.array([1.0, -1.0, 1.0]) if i else jnp.ones(3)  # to the left-wheel frame
         cp = contact_point(wc * mir, s, R)
-        vals.update(steer_axis_values(Cxs, wc * mir, s, R))
+        if steered:
+            vals.update(steer_axis_values(Cxs, wc * mir, s, R))
         cp0 = contact_point(wc0 * mir, w.spin_axis_design() * mir, w.loaded_radius)
         vals["track_change_mm"] = -(cp[1] - cp0[1]) / MM  # + outward
         cps.append(cp * mir)
@@ -203,7 +214,13 @@ def characteristics(
         vals["wheel_travel_mm"] = (wc[2] - z0) / MM
         vals["loaded_radius_mm"] = R / MM
         vals["vertical_force_N"] = state.vertical_force[i]
-        out[side] = {k: vals[k] for k in SIDE_KEYS if not BY_KEY[k].sweep_only}
+        out[side] = {k: vals[k] for k in keys if not BY_KEY[k].sweep_only}
+    wcs = jnp.stack([state.poses.p[w.carrier] for w in model.wheels])
+    out["axle"] = axle_kc(C, wcs, radii, tuple(w.tyre_rate for w in model.wheels))
+    out["axle"]["track_mm"] = (cps[1][1] - cps[0][1]) / MM
+    if not steered:  # no rack (Model.steered): its values are not defined
+        out["rack"] = {}
+        return {g: out[g] for g in ("left", "right", "rack", "axle")}
     rack = model.rack
     u = state.poses.p[rack, 1] - model.points[model.body_ref[rack]][1]
     st = model.steering
@@ -213,10 +230,7 @@ def characteristics(
         "steering_wheel_angle_deg": state.phi_sw * RAD2DEG,
         "torsion_bar_torque_Nm": st.torsion_bar_torque(u, state.phi_sw),
     }
-    wcs = jnp.stack([state.poses.p[w.carrier] for w in model.wheels])
-    out["axle"] = axle_kc(C, wcs, radii, tuple(w.tyre_rate for w in model.wheels))
-    out["axle"]["track_mm"] = (cps[1][1] - cps[0][1]) / MM
-    return out
+    return {g: out[g] for g in ("left", "right", "rack", "axle")}
 
 
 STRAIGHT = 0.1 * DEG  # rad: below this mean steer, percent Ackermann and the turning circle are NaN

@@ -9,7 +9,10 @@ optionally a steering file) into the same data dict a jaxsusp TOML config gives,
 Mapping (Chrono -> jaxsusp):
 
 - ``DoubleWishbone`` -> ``double_wishbone``; ``MacPhersonStrut`` -> ``macpherson``;
-  ``MultiLink`` -> ``multilink_trailing``. Other templates are refused.
+  ``MultiLink`` -> ``multilink_trailing``; ``SemiTrailingArm`` -> ``semi_trailing_arm``
+  (unsteered: no tie rod, no rack). Other templates (``ThreeLinkIRS``, ``SolidAxle``,
+  ``LeafspringAxle``, ``RigidPinnedAxle``, ...) are refused. With ``unsteered=True`` (a
+  rear suspension) the tie rods are toe links to the body.
 - Points: m -> mm, kept in the ISO frame (the config says ``frame = "iso"``); z is shifted so
   that the ground lies at the wheel centre height minus the loaded radius (jaxsusp puts z = 0
   on the ground). ``Spindle`` ``COM`` is the wheel centre.
@@ -72,11 +75,10 @@ TEMPLATES = {
     "DoubleWishbone": "double_wishbone",
     "MacPhersonStrut": "macpherson",
     "MultiLink": "multilink_trailing",
+    "SemiTrailingArm": "semi_trailing_arm",
 }
-REFUSED = {
-    "SemiTrailingArm": "a semi-trailing arm has no tie rod, and jaxsusp's axle model needs a "
-    "steering rack with tie rods",
-}
+UNSTEERED = ("SemiTrailingArm",)  # no tie rod: never on a rack
+REFUSED: dict = {}
 
 
 class ChronoWarning(UserWarning):
@@ -239,7 +241,9 @@ def _kind(r: _Reader) -> tuple:
     return typ, template
 
 
-def chrono_config(path, *, steering=None, loaded_radius: float | None = None) -> tuple[dict, str]:
+def chrono_config(
+    path, *, steering=None, loaded_radius: float | None = None, unsteered: bool = False
+) -> tuple[dict, str]:
     """The jaxsusp config data of a Chrono suspension file.
 
     **Arguments:**
@@ -248,6 +252,11 @@ def chrono_config(path, *, steering=None, loaded_radius: float | None = None) ->
     - `steering`: optional Chrono steering JSON file (``"Template": "RackPinion"``).
     - `loaded_radius`: wheel centre to ground at design (mm); Chrono's suspension files have
       no tyre, so the default is ``DEFAULT_LOADED_RADIUS_MM``.
+    - `unsteered`: the suspension is a rear (unsteered) one: its ``Tierod`` ``Location
+      Chassis`` is on the body, as Chrono joins it when no steering subsystem drives it, and
+      the tie rods become toe links (``toe_link_inner`` / ``toe_link_outer``, rigid: a
+      universal joint at the body end, as Chrono's tie-rod body has). A ``SemiTrailingArm``
+      has no tie rod and is always unsteered.
 
     **Returns:** ``(data, note)``: the config as a dict (what ``tomllib`` gives for the
     equivalent TOML) and one line naming what was dropped and which defaults were assumed.
@@ -287,7 +296,18 @@ def chrono_config(path, *, steering=None, loaded_radius: float | None = None) ->
         x, y, z = r.vector(*p)
         return [_mm(x), _mm(y), _mm(z + dz)]
 
+    no_rack = unsteered or template in UNSTEERED
+    if no_rack and steering is not None:
+        raise ConfigError(
+            f"{file}: steering= was given for an unsteered suspension"
+            + (f" (Chrono template {template!r} has no tie rod)" if template in UNSTEERED else "")
+        )
     hp, bushings, mode = _TEMPLATE_READERS[template](r, pt)
+    if no_rack and "tierod_inner" in hp:
+        hp["toe_link_inner"] = hp.pop("tierod_inner")
+        hp["toe_link_outer"] = hp.pop("tierod_outer")
+        if bushings:  # a rigid link in a config with bushings (kinematic mode needs none)
+            bushings["toe_link"] = {"rigid": True}
     hp["wheel_center"] = pt("Spindle", "COM")
     data = {
         "template": TEMPLATES[template],
@@ -306,9 +326,13 @@ def chrono_config(path, *, steering=None, loaded_radius: float | None = None) ->
         data["bushings"] = bushings
     lo, up = hp["spring_lower"], hp["spring_upper"]
     data.update(_spring(r, math.dist(lo, up) * 1e-3))
-    steer, steer_dropped, steer_assumed = _steering(steering)
-    data["steering"] = steer
-    assumed += steer_assumed
+    if no_rack:
+        steer_dropped = []
+        assumed.append("unsteered: no rack" + (", the tie rods as toe links" if unsteered else ""))
+    else:
+        steer, steer_dropped, steer_assumed = _steering(steering)
+        data["steering"] = steer
+        assumed += steer_assumed
     dropped = r.dropped() + steer_dropped
     note = (
         f"{file}: read as jaxsusp template {TEMPLATES[template]!r}"
@@ -412,6 +436,20 @@ def _multilink(r: _Reader, pt) -> tuple:
     return hp, bushings, "kinematic"
 
 
+def _semi_trailing_arm(r: _Reader, pt) -> tuple:
+    _no_bushing(r, "Trailing Arm")
+    hp = {
+        "arm_inner": pt("Trailing Arm", "Location Chassis Inner"),
+        "arm_outer": pt("Trailing Arm", "Location Chassis Outer"),
+        "spring_upper": pt("Spring", "Location Chassis"),
+        "spring_lower": pt("Spring", "Location Arm"),
+    }
+    # The arm's revolute joint on the spindle is the wheel's spin bearing (the wheel centre
+    # is Spindle COM); Chrono's arm pivots on a revolute joint through its two chassis points.
+    r.use("Trailing Arm", "Location Spindle")
+    return hp, {}, "kinematic"
+
+
 def _tierod(pt, hp: dict):
     hp["tierod_inner"] = pt("Tierod", "Location Chassis")
     hp["tierod_outer"] = pt("Tierod", "Location Upright")
@@ -421,6 +459,7 @@ _TEMPLATE_READERS = {
     "DoubleWishbone": _double_wishbone,
     "MacPhersonStrut": _macpherson,
     "MultiLink": _multilink,
+    "SemiTrailingArm": _semi_trailing_arm,
 }
 
 

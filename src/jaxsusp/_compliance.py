@@ -51,7 +51,8 @@ def dof_loads(model: Model, n: int) -> Float[Array, "{n} 18"]:
     unknowns of their own. A rack that slides in its housing has one unknown, its travel
     ``s`` along the housing's axis ``a``: its translation is ``a s`` and it does not turn,
     so its rows of ``E`` are ``a`` (x, y, z) and zero (rotations): the DOFs the housing fixes
-    read zero, as in the full layout."""
+    read zero, as in the full layout. An unsteered axle's placeholder rack reads zero
+    throughout."""
     tree = tree_of(model)
     rows, cols = [], []
     for k, body in enumerate((model.wheels[0].carrier, model.wheels[1].carrier, model.rack)):
@@ -62,7 +63,9 @@ def dof_loads(model: Model, n: int) -> Float[Array, "{n} 18"]:
             rows += tree.trans_cols[body] + tree.rot_cols[body]
             cols += list(range(6 * k, 6 * k + 6))
     w = jnp.ones(len(rows))
-    if tree.mode[model.rack] == "slider":  # the rack's three entries come last
+    if not model.steered:  # a placeholder rack (Model.steered): its rows and columns zero
+        w = w.at[12:].set(0.0)
+    elif tree.mode[model.rack] == "slider":  # the rack's three entries come last
         w = w.at[-3:].set(reduced.axes(model, tree)[tree.axis_index(model.rack)])
     return jnp.zeros((n, 18)).at[np.asarray(rows), np.asarray(cols)].set(w)
 

@@ -45,7 +45,7 @@ from ._equilibrium import (
     diagnose,
     failure_message,
 )
-from ._loadcases import ROLL, LoadCase
+from ._loadcases import ROLL, LoadCase, unsteered_problem
 from ._model import Model
 from ._precision import require_float64
 from ._units import DEG, MM
@@ -254,9 +254,10 @@ def _cases(
     C = C[:, :18, :18]  # the extended matrix's spring-length DOFs served the steer axis
     cases = lambda x: x.reshape((nc, n) + x.shape[1:]) if _is_array(x) else x  # noqa: E731
     cv, C, states = jax.tree_util.tree_map(cases, (cv, C, states))
-    cv["axle"].update(jax.vmap(lambda c, t: ackermann(model, c, t))(cv, ref_toe))
-    for side, values in caster_slopes(model, cv, drivers).items():
-        cv[side].update(values)
+    if model.steered:  # steer angles and caster: not defined without a rack
+        cv["axle"].update(jax.vmap(lambda c, t: ackermann(model, c, t))(cv, ref_toe))
+        for side, values in caster_slopes(model, cv, drivers).items():
+            cv[side].update(values)
     return SweepResult(values=cv, C=C, states=states)
 
 
@@ -377,6 +378,8 @@ def run(
             f"jaxsusp.run: case: expected a jaxsusp.LoadCase (jaxsusp.loadcase(...) or "
             f"jaxsusp.load_loadcases(config)), got {type(case).__name__}"
         )
+    if not model.steered and (why := unsteered_problem(case)) is not None:
+        raise InputError(f"jaxsusp.run: load case {case.name!r}: {why}")
     if case.type == ROLL:
         return _run_roll(model, case, max_steps, throw, progress)
     drivers, loads, base = case.arrays()
@@ -403,8 +406,10 @@ def run(
         # across its ends).
         one = lambda x: x[None]  # noqa: E731
         values = jax.tree_util.tree_map(one, res.values)
-        for side, v in caster_slopes(model, values, jax.tree_util.tree_map(one, drivers)).items():
-            res.values[side].update({k: x[0] for k, x in v.items()})
+        if model.steered:
+            slopes = caster_slopes(model, values, jax.tree_util.tree_map(one, drivers))
+            for side, v in slopes.items():
+                res.values[side].update({k: x[0] for k, x in v.items()})
     if throw and not _traced(res.C):
         _check(model, res, f"load case '{case.name}'", case.n, (drivers, loads, base))
         from ._plausibility import check_results
@@ -462,8 +467,12 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> Sweep
     wt = (d0.wheel_travel + h[:, None] + half[:, None] * jnp.array([1.0, -1.0]))[1:]
     d = eqx.tree_at(lambda d: d.wheel_travel, drivers, wt)
     one = lambda x: x[None]  # noqa: E731
-    slopes = caster_slopes(
-        model, jax.tree_util.tree_map(one, res.values), jax.tree_util.tree_map(one, d)
+    slopes = (
+        caster_slopes(
+            model, jax.tree_util.tree_map(one, res.values), jax.tree_util.tree_map(one, d)
+        )
+        if model.steered
+        else {}
     )
     for side, v in slopes.items():
         res.values[side].update({k: x[0] for k, x in v.items()})

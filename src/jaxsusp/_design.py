@@ -26,11 +26,15 @@ from ._parameters import (
     AXES,
     CURVE_BY_PATH,
     RATE_BY_PATH,
+    BeamRate,
     BushingCurve,
     BushingRate,
 )
 from ._units import MM
 from .templates._builder import derived
+
+# Hardpoints on the centre line (y = 0), shared by both sides: they move in x and z only.
+CENTRE_LINE = ("beam_shear_center",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,11 +136,13 @@ def _hardpoint_vars(v: Section, cfg: Section, model: Model) -> list:
         raise v.error(
             "hardpoint", f"unknown hardpoint {name!r}{hint}; the config has {', '.join(hp)}"
         )
-    axes = v.data.get("axis", list(AXES))
+    axes = v.data.get("axis", ["x", "z"] if name in CENTRE_LINE else list(AXES))
     if isinstance(axes, str):
         axes = [axes]
     if not isinstance(axes, list) or not axes or any(a not in AXES for a in axes):
         raise v.error("axis", f"expected 'x', 'y', 'z' or a list of them, got {axes!r}")
+    if name in CENTRE_LINE and "y" in axes:
+        raise v.error("axis", f"{name} lies on the centre line (y = 0); it moves in x and z only")
     split = v.boolean("split", False)
     right = cfg.data.get("hardpoints_right", {})
     out = []
@@ -231,6 +237,17 @@ def _rate_path(v: Section, cfg: Section, model: Model, parts: list):
                 )
         unit = "N/mm" if parts[2] == "stiffness" else "N*mm/deg"
         return unit, float(b[parts[2]][ax]), ax
+    if parts[0] == "beam":
+        if len(parts) != 3 or parts[1] not in ("stiffness", "torsional") or parts[2] not in AXES:
+            raise v.error(
+                "rate", f"expected 'beam.stiffness.x|y|z' or 'beam.torsional.x|y|z', got {path!r}"
+            )
+        beam = cfg.data.get("beam")
+        if not isinstance(beam, dict) or parts[1] not in beam:
+            raise v.error("rate", f"{path}: the config has no [beam] {parts[1]}")
+        unit = "N/mm" if parts[1] == "stiffness" else "N*mm/deg"
+        ax = AXES.index(parts[2])
+        return unit, float(beam[parts[1]][ax]), ax
     rate = RATE_BY_PATH.get(path)
     if rate is None:
         known = ", ".join(RATE_BY_PATH)
@@ -270,6 +287,8 @@ def parameter(v: Variable):
         if v.kind == "rate":
             return BushingRate(parts[1], parts[2], v.axis)
         return BushingCurve(parts[1], parts[2])
+    if parts[0] == "beam":
+        return BeamRate(parts[1], v.axis)
     return (RATE_BY_PATH if v.kind == "rate" else CURVE_BY_PATH)[v.path]
 
 
@@ -322,7 +341,7 @@ class Design(eqx.Module):
                 m = _set_point(m, f"{s}.{v.path}", v.axis, sign * mirror * x * MM)
             return m
         p = parameter(v)
-        if isinstance(p, (BushingRate, BushingCurve)):
+        if isinstance(p, (BushingRate, BushingCurve, BeamRate)):
             return p.apply(m, x, v.sides)
         return p.apply(m, x)
 

@@ -41,7 +41,9 @@ def eq10_15(model: Model, case: LoadCase, res: SweepResult | None = None, **kw) 
     **Returns:** dict of ``(n,)`` arrays: ``force_N`` (the swept input, in the loaded side's
     frame), ``rack_force_eq10_N``, ``rack_force_sim_N``, ``rz_change_eq15_deg``,
     ``rz_change_sim_deg`` (rotations about +z in the loaded side's frame), ``toe_change_sim_deg``
-    (+ toe-in) and ``rack_held`` (the companion :class:`SweepResult`).
+    (+ toe-in) and ``rack_held`` (the companion :class:`SweepResult`). An unsteered axle (no
+    rack, :attr:`jaxsusp.Model.steered`) has eq. 15 alone: the rack-force entries and
+    ``rack_held`` are absent.
     """
     if case.type not in VALIDATED or case.side not in ("left", "right"):
         raise ValueError(
@@ -50,13 +52,15 @@ def eq10_15(model: Model, case: LoadCase, res: SweepResult | None = None, **kw) 
         )
     if res is None:
         res = run(model, case, **kw)
+    side = case.side
+    mirror = 1.0 if side == "left" else -1.0
+    F = np.asarray(case.values, float) * (mirror if case.type == "lateral" else 1.0)
+    if not model.steered:
+        return _eq15(model, case, res, F)
     u0 = float(np.asarray(res.values["rack"]["rack_travel_mm"])[0])
     held = run(
         model, case.replace(name=case.name + " (rack held)", steering="rack", steer=u0), **kw
     )
-    side = case.side
-    mirror = 1.0 if side == "left" else -1.0
-    F = np.asarray(case.values, float) * (mirror if case.type == "lateral" else 1.0)
     lever = {
         "braking": ("r_k_mm", "r_e_mm"),
         "lateral": ("n_k_mm", "n_e_mm"),
@@ -64,21 +68,34 @@ def eq10_15(model: Model, case: LoadCase, res: SweepResult | None = None, **kw) 
     }[case.type]
     sgn = -1.0 if case.type == "vertical_force" else 1.0
     vk = {k: np.asarray(v) for k, v in held.values[side].items()}
-    ve = {k: np.asarray(v) for k, v in res.values[side].items()}
     # r_k / i_steer: mm / (mm/rad), so the product with dF is N.
     gk = sgn * vk[lever[0]] / (vk["i_steer_mm_per_deg"] * 180.0 / math.pi)
-    ge = sgn * ve[lever[1]] * ve["c66_deg_per_kNm"] * 1e-6  # deg per N
     f_sim = -np.asarray(held.values["rack"]["rack_force_N"]) * mirror
-    rz = np.asarray(wheel_rotation(model, res, side)[:, 2]) * mirror * 180.0 / math.pi
-    toe = ve["toe_deg"]
     return {
         "force_N": F,
         "rack_force_eq10_N": _cumtrapz(gk, F),
         "rack_force_sim_N": f_sim - f_sim[0],
+        **{k: v for k, v in _eq15(model, case, res, F).items() if k != "force_N"},
+        "rack_held": held,
+    }
+
+
+def _eq15(model: Model, case: LoadCase, res: SweepResult, F) -> dict:
+    """Eq. 15 along the case beside the simulated rotation about z (see :func:`eq10_15`);
+    all an unsteered axle has (no rack, so no eq. 10)."""
+    side = case.side
+    mirror = 1.0 if side == "left" else -1.0
+    lever = {"braking": "r_e_mm", "lateral": "n_e_mm", "vertical_force": "p_e_mm"}[case.type]
+    sgn = -1.0 if case.type == "vertical_force" else 1.0
+    ve = {k: np.asarray(v) for k, v in res.values[side].items()}
+    ge = sgn * ve[lever] * ve["c66_deg_per_kNm"] * 1e-6  # deg per N
+    rz = np.asarray(wheel_rotation(model, res, side)[:, 2]) * mirror * 180.0 / math.pi
+    toe = ve["toe_deg"]
+    return {
+        "force_N": F,
         "rz_change_eq15_deg": _cumtrapz(ge, F),
         "rz_change_sim_deg": rz,
         "toe_change_sim_deg": toe - toe[0],
-        "rack_held": held,
     }
 
 

@@ -68,14 +68,17 @@ def save_figure(fig, path, **kw):
         fig.savefig(fh, format=path.suffix.lstrip(".") or "png", **kw)
 
 
-def write_columns(path, columns: dict):
+def write_columns(path, columns: dict, note: str = ""):
     """Named columns (name -> (n,) array) as CSV, a ``step`` column (1..n) first, values with
-    10 significant digits."""
+    10 significant digits; a `note` goes first, as a line starting ``# `` (read such a file
+    with ``pandas.read_csv(path, comment="#")``)."""
     import csv
 
     names = list(columns)
     n = len(next(iter(columns.values())))
     with replacing(path) as fh:
+        if note:
+            fh.write(f"# {note}\n")
         w = csv.writer(fh)
         w.writerow(["step"] + names)
         for i in range(n):

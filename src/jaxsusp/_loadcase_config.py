@@ -16,20 +16,25 @@ from ._loadcases import (
     TYPES,
     LoadCase,
     default_loadcases,
+    unsteered_problem,
 )
 
 
-def loadcases_from_config(cfg: Section) -> tuple:
-    """``[[loadcase]]`` tables of a config, or the default suite when there are none."""
+def loadcases_from_config(cfg: Section, steered: bool = True) -> tuple:
+    """``[[loadcase]]`` tables of a config, or the default suite when there are none;
+    without `steered` (an axle without a rack) a case that steers is refused, and the
+    default suite has no steering sweep."""
     raw = cfg.data.get("loadcase")
     if raw is None:
-        return default_loadcases()
+        return default_loadcases(steered=steered)
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw) or not raw:
         raise cfg.error("loadcase", "expected one or more [[loadcase]] tables")
     out, names = [], set()
     for i, data in enumerate(raw):
         sec = Section(data, f"[[loadcase]] #{i + 1}", cfg.file)
         case = parse_case(sec)
+        if not steered and (why := unsteered_problem(case)) is not None:
+            raise sec.error(None, why)
         if case.name in names:
             raise sec.error("name", f"duplicate load case name {case.name!r}")
         names.add(case.name)

@@ -327,13 +327,30 @@ def loadcase(name, type, start, stop, steps=21, **kw) -> LoadCase:
     return LoadCase(name, type, tuple(np.linspace(start, stop, steps).tolist()), **kw)
 
 
-def default_loadcases(steps: int = 21) -> tuple:
+def unsteered_problem(case: LoadCase) -> str | None:
+    """What an unsteered axle (no rack, :attr:`jaxsusp.Model.steered`) cannot do in `case`,
+    or ``None``: a steering sweep, a held rack travel or steering-wheel angle other than
+    zero, or a rack force."""
+    if case.type == "steering":
+        return "a steering sweep needs a rack; an unsteered axle (toe links) has none"
+    if case.steer != 0.0:
+        return (
+            f"{'rack travel' if case.steering == 'rack' else 'steering-wheel angle'} "
+            f"{case.steer:g}: an unsteered axle (toe links) has no rack to steer"
+        )
+    if dict(case.loads).get("rack_force", 0.0) != 0.0:
+        return "loads rack_force: an unsteered axle (toe links) has no rack"
+    return None
+
+
+def default_loadcases(steps: int = 21, steered: bool = True) -> tuple:
     """The standard K&C suite run when a config lists no ``[[loadcase]]``: the travel sweeps
     (Adams/Car's roll & vertical force among them) and the steering sweep, and the rig's
     compliance tests, single-wheel (eq. 10 / 15 apply to those), parallel (both wheels alike)
     and opposed (equal and opposite): longitudinal compliance under braking (at the contact
-    patch) and traction (at the wheel centre), lateral force and aligning torque."""
-    return (
+    patch) and traction (at the wheel centre), lateral force and aligning torque. Without
+    `steered` (an axle without a rack) the steering sweep is left out."""
+    cases = (
         loadcase("parallel_travel", "parallel_travel", -50.0, 50.0, steps),
         loadcase("opposite_travel", "opposite_travel", -50.0, 50.0, steps),
         loadcase("roll_vertical_force", "roll_vertical_force", -3.0, 3.0, steps),
@@ -350,6 +367,7 @@ def default_loadcases(steps: int = 21) -> tuple:
         ),
         loadcase("vertical_force_left", "vertical_force", 0.0, 2000.0, steps),
     )
+    return cases if steered else tuple(c for c in cases if c.type != "steering")
 
 
 def stacked(cases, steps: int | None = None) -> tuple:

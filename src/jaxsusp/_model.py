@@ -432,6 +432,15 @@ class Model(eqx.Module):
         return dict(self.info).get(key, default)
 
     @property
+    def steered(self) -> bool:
+        """Whether the axle steers: tie rods to a rack. An unsteered axle (toe links to the
+        body, or none) keeps a placeholder rack, a body on its steering column joined to
+        nothing, so that every axle has one layout of unknowns; its rows and columns of C
+        are zero and the values that need a rack are left out of the results
+        (:data:`jaxsusp._outputs.STEERED_ONLY`)."""
+        return self.meta("steered", True)
+
+    @property
     def n_bodies(self) -> int:
         return len(self.body_names)
 

@@ -29,9 +29,9 @@ from ._config import ConfigError, Section
 from ._continuation import continuation
 from ._linalg import plain_model
 from ._loadcase_config import loadcases_from_config, parse_case
-from ._loadcases import stacked
+from ._loadcases import stacked, unsteered_problem
 from ._model import Bushing, batch_deflection, extended
-from ._outputs import AXLE_KEYS, AXLE_ONLY, BY_KEY, RACK_KEYS, SIDE_KEYS
+from ._outputs import AXLE_KEYS, AXLE_ONLY, BY_KEY, RACK_KEYS, SIDE_KEYS, STEERED_ONLY
 
 if TYPE_CHECKING:
     from ._design import Design
@@ -119,7 +119,7 @@ TARGET_KEYS = (
 )
 
 
-def parse_targets(sec: Section, cases: dict, axle: str = "front") -> tuple:
+def parse_targets(sec: Section, cases: dict, axle: str = "front", steered: bool = True) -> tuple:
     raw = sec.data.get("target")
     if raw is None:
         raise sec.error("target", "missing: give one or more [[optimize.target]] tables")
@@ -144,6 +144,13 @@ def parse_targets(sec: Section, cases: dict, axle: str = "front") -> tuple:
                 c = get_close_matches(key, known, n=1)
                 hint = f" (did you mean '{c[0]}'?)" if c else ""
                 raise t.error("value", f"unknown value {key!r}{hint}")
+            if not steered and key in STEERED_ONLY:
+                raise t.error(
+                    "value",
+                    f"{key!r} is not defined for an unsteered axle (toe links to the body, no "
+                    "rack); its elastic axis (r_e_mm, n_e_mm, p_e_mm, c66_deg_per_kNm) and the "
+                    "compliance and roll steer values are",
+                )
             missing, has = AXLE_ONLY[axle]
             if key == missing:
                 default = " (the default)" if axle == "front" else ""
@@ -278,11 +285,11 @@ def apply_boxes(sec: Section, variables: tuple) -> tuple:
     return tuple(out)
 
 
-def optimisation_cases(sec: Section, cfg: Section) -> dict:
+def optimisation_cases(sec: Section, cfg: Section, steered: bool = True) -> dict:
     """The load cases targets may name: ``[[optimize.loadcase]]``, then the config's own (an
     ``[[optimize.loadcase]]`` takes the place of the config's case of its name; two of them
     with one name are refused)."""
-    cases = {c.name: c for c in loadcases_from_config(cfg)}
+    cases = {c.name: c for c in loadcases_from_config(cfg, steered)}
     raw = sec.data.get("loadcase", [])
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise sec.error("loadcase", "expected [[optimize.loadcase]] tables")
@@ -290,6 +297,8 @@ def optimisation_cases(sec: Section, cfg: Section) -> dict:
     for n, data in enumerate(raw):
         where = f"[[optimize.loadcase]] #{n + 1}"
         c = parse_case(Section(data, where, sec.file))
+        if not steered and (why := unsteered_problem(c)) is not None:
+            raise Section(data, where, sec.file).error(None, why)
         if c.name in own:
             raise Section(data, where, sec.file).error(
                 "name",
@@ -547,8 +556,8 @@ def load_problem(path, settings_override=None):
         settings = dataclasses.replace(settings, **settings_override)
     variables = parse_variables(sec, cfg, model)
     variables = apply_boxes(sec, variables)
-    cases = optimisation_cases(sec, cfg)
-    targets = parse_targets(sec, cases, model.vehicle.axle)
+    cases = optimisation_cases(sec, cfg, model.steered)
+    targets = parse_targets(sec, cases, model.vehicle.axle, model.steered)
     links = parse_links(sec, cfg)
     bushings = parse_bushing_limits(sec, cfg, model)
     design = Design(cfg, model, variables)

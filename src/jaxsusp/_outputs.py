@@ -695,3 +695,53 @@ AXLE_ONLY = {
     "front": ("anti_squat_pct", "anti_dive_pct (braking) and anti_lift_pct (acceleration)"),
     "rear": ("anti_dive_pct", "anti_lift_pct (braking) and anti_squat_pct (acceleration)"),
 }
+
+
+# What an unsteered axle (toe links to the body, no rack) does not have: every value of a
+# steering axis or of the rack travel (SPEC section 7: absent, never numbers). Its elastic
+# axis (r_e, n_e, p_e, c6,6) and every K&C value that needs no steering are reported.
+STEERED_ONLY = frozenset(
+    (
+        "caster_deg",
+        "kpi_deg",
+        "scrub_radius_mm",
+        "caster_trail_mm",
+        "kingpin_offset_mm",
+        "caster_offset_mm",
+        "caster_k_deg",
+        "kpi_k_deg",
+        "r_k_mm",
+        "n_k_mm",
+        "p_k_mm",
+        "kingpin_offset_k_mm",
+        "caster_offset_k_mm",
+        "i_steer_mm_per_deg",
+        "steering_ratio_deg_per_deg",
+        "bump_caster_deg_per_mm",
+        "roll_caster_deg_per_deg",
+        "steer_angle_left_deg",
+        "steer_angle_right_deg",
+        "ackermann_error_deg",
+        "percent_ackermann_pct",
+        "turning_circle_mm",
+    )
+    + RACK_KEYS
+)
+
+UNSTEERED_NOTE = (
+    "unsteered axle (toe links to the body, no rack): the steering-axis values (r_k, n_k, p_k, "
+    "i_steer, the C-based and Adams/Car's steer axes, caster and KPI), the rack's values and "
+    "the steer angles are not defined and are left out"
+)
+
+
+def model_keys(steered: bool, group: str) -> tuple:
+    """The keys of a group that an axle has: all of them with a rack, those not in
+    :data:`STEERED_ONLY` without one."""
+    return tuple(k for k in keys(group) if steered or k not in STEERED_ONLY)
+
+
+def without_steering(values: dict) -> dict:
+    """Results (``{group: {key: value}}``) of an unsteered axle with the keys it does not
+    have removed."""
+    return {g: {k: v for k, v in d.items() if k not in STEERED_ONLY} for g, d in values.items()}

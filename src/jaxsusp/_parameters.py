@@ -183,6 +183,39 @@ class BushingRate:
 
 
 @dataclasses.dataclass(frozen=True)
+class BeamRate:
+    """``beam.stiffness.x|y|z`` (N/mm) or ``beam.torsional.x|y|z`` (N*mm/deg): a rate of a
+    twist beam's cross beam (the one element ``beam``, global axes)."""
+
+    field: str  # "stiffness" or "torsional"
+    axis: int
+
+    @property
+    def path(self) -> str:
+        return f"beam.{self.field}.{AXES[self.axis]}"
+
+    @property
+    def unit(self) -> str:
+        return "N/mm" if self.field == "stiffness" else "N*mm/deg"
+
+    def apply(self, model, x, sides=None):
+        attr, si = BUSHING_SI[self.field]
+        e = model.element("beam")
+        return replace_element(model, "beam", **{attr: getattr(e, attr).at[self.axis].set(x * si)})
+
+    def write(self, data: dict, value: float):
+        data["beam"][self.field][self.axis] = value
+
+
+def beam_entries(data: dict) -> list:
+    """The paths of every rate of a config's ``[beam]`` (none without one)."""
+    b = data.get("beam")
+    if not isinstance(b, dict):
+        return []
+    return [f"beam.{f}.{a}" for f in ("stiffness", "torsional") if f in b for a in AXES]
+
+
+@dataclasses.dataclass(frozen=True)
 class BushingCurve:
     """A scale factor on ``bushings.NAME.curve_x`` ... ``curve_rz``."""
 

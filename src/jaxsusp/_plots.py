@@ -55,7 +55,12 @@ def kc_figure(case, res, title: str | None = None):
 def case_figure(values: dict, x, xlabel: str, title: str, kind: str):
     """The Figure behind :func:`plot_case`."""
     plt = _plt()
-    panels = PANELS[kind]
+    # The values the axle has (an unsteered one has no steering axis and no rack).
+    panels = [
+        (group, key, label)
+        for group, key, label in PANELS[kind]
+        if key in values["left" if group == "side" else group]
+    ]
     ncol = 4
     nrow = -(-len(panels) // ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.0 * ncol, 2.9 * nrow), squeeze=False)
@@ -143,13 +148,14 @@ def eq10_15_columns(e: dict) -> dict:
     the held rack's force, simulated and from eq. 10 (the negative of the tie rods' force
     that :func:`jaxsusp.eq10_15` returns for a left-side case), and the wheel's rotation about
     z from the first step, simulated and from eq. 15 (as returned)."""
-    s = -eq10_15_side_sign(e)
-    return {
-        "held_rack_force_change_N": s * np.asarray(e["rack_force_sim_N"], float),
-        "eq10_rack_force_change_N": s * np.asarray(e["rack_force_eq10_N"], float),
-        "sim_rz_change_deg": np.asarray(e["rz_change_sim_deg"], float),
-        "eq15_rz_change_deg": np.asarray(e["rz_change_eq15_deg"], float),
-    }
+    out = {}
+    if "rack_force_sim_N" in e:  # not on an unsteered axle (no rack: eq. 15 alone)
+        s = -eq10_15_side_sign(e)
+        out["held_rack_force_change_N"] = s * np.asarray(e["rack_force_sim_N"], float)
+        out["eq10_rack_force_change_N"] = s * np.asarray(e["rack_force_eq10_N"], float)
+    out["sim_rz_change_deg"] = np.asarray(e["rz_change_sim_deg"], float)
+    out["eq15_rz_change_deg"] = np.asarray(e["rz_change_eq15_deg"], float)
+    return out
 
 
 def eq10_15_figure(e: dict, xlabel: str, title: str):
@@ -160,25 +166,28 @@ def eq10_15_figure(e: dict, xlabel: str, title: str):
     a toe change (+ toe-in, the loaded wheel: -r_z in that side's frame). `e`: the dict of
     :func:`jaxsusp.eq10_15`; `xlabel` names the force (it picks the levers in the legend)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.0))
+    steered = "rack_force_sim_N" in e  # an unsteered axle (no rack) has eq. 15 alone
+    fig, axes = plt.subplots(1, 2 if steered else 1, figsize=(10 if steered else 5.5, 4.0))
+    axes = np.atleast_1d(axes)
     F = np.asarray(e["force_N"])
-    s = -eq10_15_side_sign(e)  # tie rods' force (loaded side's frame) -> steering's, global
     k, el, lever_sign = _eq10_15_levers(xlabel)
 
     def signed(sign):
         return "−" if sign < 0 else ""
 
-    a = axes[0]
-    a.plot(F, s * np.asarray(e["rack_force_sim_N"]), "-o", ms=3, label="simulated (rack held)")
-    a.plot(
-        F,
-        s * np.asarray(e["rack_force_eq10_N"]),
-        "--x",
-        ms=5,
-        label=f"eq. 10: {signed(s * lever_sign)}∫ {k} / i_steer dF",
-    )
-    a.set_ylabel("change of " + RACK_FORCE_LABEL)
-    b = axes[1]
+    if steered:
+        s = -eq10_15_side_sign(e)  # tie rods' force (loaded side's frame) -> steering's
+        a = axes[0]
+        a.plot(F, s * np.asarray(e["rack_force_sim_N"]), "-o", ms=3, label="simulated (rack held)")
+        a.plot(
+            F,
+            s * np.asarray(e["rack_force_eq10_N"]),
+            "--x",
+            ms=5,
+            label=f"eq. 10: {signed(s * lever_sign)}∫ {k} / i_steer dF",
+        )
+        a.set_ylabel("change of " + RACK_FORCE_LABEL)
+    b = axes[-1]
     b.plot(F, -np.asarray(e["rz_change_sim_deg"]), "-o", ms=3, label="simulated, −r_z")
     b.plot(
         F,

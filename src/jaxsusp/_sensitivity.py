@@ -26,10 +26,10 @@ import numpy as np
 
 from ._config import ConfigError, Section
 from ._continuation import continuation, run
-from ._design import Design, parse_variables
+from ._design import CENTRE_LINE, Design, parse_variables
 from ._loadcases import LoadCase
 from ._outputs import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
-from ._parameters import AXES, CURVES, RATES, bushing_entries
+from ._parameters import AXES, CURVES, RATES, beam_entries, bushing_entries
 
 DEFAULT_VALUES = (
     "r_k_mm",
@@ -51,7 +51,8 @@ def _entries(cfg: Section, hardpoints: bool, rates: bool) -> list:
     out = []
     if hardpoints:
         for name in cfg.data.get("hardpoints", {}):
-            out.append({"hardpoint": name, "axis": list(AXES), "range": [-1.0, 1.0]})
+            axes = ["x", "z"] if name in CENTRE_LINE else list(AXES)
+            out.append({"hardpoint": name, "axis": axes, "range": [-1.0, 1.0]})
     if not rates:
         return out
     rigid_all = cfg.data.get("mode") == "kinematic"
@@ -60,6 +61,8 @@ def _entries(cfg: Section, hardpoints: bool, rates: bool) -> list:
             continue
         for kind, path in bushing_entries(name, b):
             out.append({kind: path, "range": [0.5, 2.0]})
+    for path in beam_entries(cfg.data):
+        out.append({"rate": path, "range": [0.5, 2.0]})
     for rate in RATES:
         value = rate.value(cfg.data)
         if value is not None and value > 0.0:

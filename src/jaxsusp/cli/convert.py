@@ -1,10 +1,11 @@
 """``python -m jaxsusp.convert chrono FILE -o CONFIG.toml``: other tools' data -> jaxsusp TOML.
 
 ``chrono``: a Project Chrono::Vehicle suspension JSON file (``DoubleWishbone``,
-``MacPhersonStrut`` or ``MultiLink``), optionally with ``--steering`` a ``RackPinion``
-steering file, and ``--loaded-radius`` (mm; Chrono's suspension files have no tyre). The
-config is checked by building the model before it is written; what the conversion drops and
-assumes is printed as one line and written at the top of the config as comments.
+``MacPhersonStrut``, ``MultiLink`` or ``SemiTrailingArm``), optionally with ``--steering`` a
+``RackPinion`` steering file (or ``--unsteered``: a rear suspension, tie rods as toe links),
+and ``--loaded-radius`` (mm; Chrono's suspension files have no tyre). The config is checked
+by building the model before it is written; what the conversion drops and assumes is printed
+as one line and written at the top of the config as comments.
 
 Never overwrites an existing file unless ``--force``, and never the input. Exit code 2 with a
 one-line message for a file that cannot be read or converted.
@@ -30,6 +31,11 @@ def _parser():
     c = sub.add_parser("chrono", help="Project Chrono::Vehicle suspension JSON")
     c.add_argument("file", help="Chrono suspension subsystem file (.json)")
     c.add_argument("--steering", help="Chrono RackPinion steering file (.json)")
+    c.add_argument(
+        "--unsteered",
+        action="store_true",
+        help="a rear suspension: its tie rods are toe links to the body (no rack)",
+    )
     c.add_argument(
         "--loaded-radius",
         type=float,
@@ -60,7 +66,10 @@ def main(argv=None) -> int:
         if out.exists() and not args.force:
             raise ConfigError(f"{out}: exists; pass --force to overwrite it")
         data, note = chrono_config(
-            args.file, steering=args.steering, loaded_radius=args.loaded_radius
+            args.file,
+            steering=args.steering,
+            loaded_radius=args.loaded_radius,
+            unsteered=args.unsteered,
         )
         load_config(Section(data, "", str(args.file)))
     except ConfigError as exc:

@@ -171,11 +171,13 @@ def case_files(out: Path, name: str) -> list:
     ]
 
 
-def write_case(out: Path, case, values, eq, C, plots: bool, label: str = "", record=None):
+def write_case(
+    out: Path, case, values, eq, C, plots: bool, label: str = "", record=None, steered=True
+):
     """A solved case's CSV, compliance matrices, plots and (`record`) manifest. A write that
     fails or is interrupted removes the case's files written so far: a case is in `out`
     whole or not at all."""
-    from jaxsusp._outputs import table_columns
+    from jaxsusp._outputs import UNSTEERED_NOTE, table_columns
     from jaxsusp._plots import eq10_15_columns, panel_kind, plot_case, plot_eq10_15
 
     cols = {case.input_column + "_input": np.asarray(case.values, float)}
@@ -186,7 +188,7 @@ def write_case(out: Path, case, values, eq, C, plots: bool, label: str = "", rec
         # The manifest of an earlier run goes first: until this case's is written, --resume
         # does not take the folder's files of this case for done.
         (out / f"{case.name}.json").unlink(missing_ok=True)
-        write_columns(out / f"{case.name}.csv", cols)
+        write_columns(out / f"{case.name}.csv", cols, "" if steered else UNSTEERED_NOTE)
         save_npy(out / f"{case.name}_compliance.npy", C)
         if plots:
             kind = panel_kind(case)
@@ -207,8 +209,10 @@ def _agreement(eq) -> str:
         span = float(np.ptp(b))
         return float(np.max(np.abs(a - b))) / span if span > 0 else float("nan")
 
-    r = rel(eq["rack_force_eq10_N"], eq["rack_force_sim_N"])
     t = rel(eq["rz_change_eq15_deg"], eq["rz_change_sim_deg"])
+    if "rack_force_sim_N" not in eq:  # an unsteered axle: eq. 15 alone
+        return f"eq. 15 toe (r_z) within {100 * t:.2f} % of its range (no rack: no eq. 10)"
+    r = rel(eq["rack_force_eq10_N"], eq["rack_force_sim_N"])
     return (
         f"eq. 10 rack force within {100 * r:.2f} % of its range, "
         f"eq. 15 toe (r_z) within {100 * t:.2f} %"
@@ -219,21 +223,24 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     start()
     import jaxsusp
-    from jaxsusp._config import read_toml
+    from jaxsusp._config import Section, read_toml
     from jaxsusp._equilibrium import EquilibriumError
     from jaxsusp._loadcase_config import check_loadcase_names, loadcases_from_config
     from jaxsusp._loadcases import MAX_STEPS, default_loadcases
+    from jaxsusp.templates import config_steered
 
     if args.steps is not None and not 2 <= args.steps <= MAX_STEPS:
         return error(f"--steps must be an integer from 2 to {MAX_STEPS}, got {args.steps}")
     try:
         if Path(args.config).suffix.lower() == ".json":  # Chrono data: the standard suite
-            from jaxsusp._chrono import read_json
+            from jaxsusp._chrono import chrono_config, read_json
 
             read_json(args.config)  # (its errors before anything else)
-            cases = default_loadcases()
+            data, _ = chrono_config(Path(args.config))
+            cases = default_loadcases(steered=config_steered(Section(data, "", args.config)))
         else:
-            cases = loadcases_from_config(read_toml(Path(args.config)))
+            cfg = read_toml(Path(args.config))
+            cases = loadcases_from_config(cfg, config_steered(cfg))
         if args.loadcase:
             cases = check_loadcase_names(cases, args.loadcase, args.config)
         if args.list:
@@ -263,6 +270,10 @@ def main(argv=None) -> int:
         f"{len(cases)} load case(s) -> {out}/",
         flush=True,
     )
+    if not model.steered:
+        from jaxsusp._outputs import UNSTEERED_NOTE
+
+        print(f"note: {UNSTEERED_NOTE}", flush=True)
     todo, records = [], {}
     for case in cases:
         rec = records[case.name] = case_record(case, digest)
@@ -303,6 +314,7 @@ def main(argv=None) -> int:
                     not args.no_plots,
                     Path(args.config).name,
                     records[case.name],
+                    model.steered,
                 )
                 written.append(case.name)
             done += case.n

@@ -16,14 +16,32 @@ from .._loadcase_config import loadcases_from_config
 from .._model import Model
 from .._plausibility import check_design
 from .._precision import require_float64
-from . import double_wishbone, macpherson, multilink_5, multilink_trailing
-from ._builder import TemplateSpec, build_axle, distinct_check
+from . import (
+    double_wishbone,
+    macpherson,
+    multilink_5,
+    multilink_rear,
+    multilink_trailing,
+    semi_trailing_arm,
+    twist_beam,
+)
+from ._builder import (
+    TOE_LINK,
+    TemplateSpec,
+    build_axle,
+    distinct_check,
+    required_points,
+    steered_points,
+)
 
 TEMPLATES: dict[str, TemplateSpec] = {
     "double_wishbone": double_wishbone.SPEC,
     "macpherson": macpherson.SPEC,
     "multilink_5": multilink_5.SPEC,
     "multilink_trailing": multilink_trailing.SPEC,
+    "multilink_rear": multilink_rear.SPEC,
+    "semi_trailing_arm": semi_trailing_arm.SPEC,
+    "twist_beam": twist_beam.SPEC,
 }
 
 MODES = ("elastokinematic", "kinematic")
@@ -43,6 +61,7 @@ TOP_LEVEL = (
     "rebound_stop",
     "steering",
     "arb",
+    "beam",
     "vehicle",
     "loadcase",
     "optimize",
@@ -52,7 +71,20 @@ TOP_LEVEL = (
 
 def _hardpoints(sec: Section, spec: TemplateSpec, frame: str, side: str) -> dict:
     allowed = spec.hardpoints + spec.optional_hardpoints
-    sec.check_keys(allowed, required=spec.hardpoints)
+    if spec.toe == "tierod":
+        allowed += TOE_LINK
+        steered = steered_points(spec, sec.data)
+        if steered is False:
+            both = [n for n in ("tierod_inner", "tierod_outer") if n in sec.data]
+            if both:
+                raise sec.error(
+                    both[0],
+                    "give the tie rod's points (a steered axle, with [steering]) or the toe "
+                    "link's, toe_link_inner and toe_link_outer (an unsteered one), not both",
+                )
+    else:
+        steered = False
+    sec.check_keys(allowed, required=required_points(spec, steered))
     out = {}
     for name in sec.data:
         x, y, z = sec.vector(name)
@@ -66,9 +98,18 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
     """Build a model from a parsed config (see :func:`load`)."""
     require_float64()
     file = cfg.file
-    cfg.check_keys(TOP_LEVEL, required=("template", "hardpoints", "wheel", "spring", "steering"))
+    cfg.check_keys(TOP_LEVEL, required=("template", "hardpoints", "wheel", "spring"))
     template = cfg.string("template", choices=tuple(TEMPLATES))
     spec = TEMPLATES[template]
+    if spec.axle is None and cfg.table("beam") is not None:
+        raise cfg.error("beam", f"a cross beam belongs to template 'twist_beam', not {template!r}")
+    hp = cfg.table("hardpoints", required=True)
+    if steered_points(spec, hp.data) and cfg.table("steering") is None:
+        raise cfg.error(
+            "steering",
+            "missing (required with tie rods to a rack; an unsteered axle gives "
+            "toe_link_inner / toe_link_outer in [hardpoints] in place of the tie rod's points)",
+        )
     frame = cfg.string("frame", default="adams", choices=("adams", "iso"))
     mode = mode or cfg.string(
         "mode", default="elastokinematic", choices=("elastokinematic", "kinematic")
@@ -100,13 +141,20 @@ def load_config(cfg: Section, mode: str | None = None) -> Model:
         rp = {f"R.{k[2:]}": (x, -y, z) for k, (x, y, z) in pts.items()}
     bsec = cfg.table("bushings")
     if bsec is not None:
-        bsec.check_keys(spec.bushings)
-    loadcases_from_config(cfg)  # report a bad [[loadcase]] when the config is loaded
+        links = ("toe_link", "toe_link_outer") if "L.toe_link_inner" in pts else ()
+        bsec.check_keys(spec.bushings + links)
+    steered = steered_points(spec, hp.data)
+    loadcases_from_config(cfg, steered)  # report a bad [[loadcase]] when the config is loaded
     return check_design(build_axle(cfg, spec, {**pts, **rp}, mode, file), cfg)
 
 
 def load(
-    path, *, mode: str | None = None, steering=None, loaded_radius: float | None = None
+    path,
+    *,
+    mode: str | None = None,
+    steering=None,
+    loaded_radius: float | None = None,
+    unsteered: bool = False,
 ) -> Model:
     """Load an axle model from a TOML config or a Project Chrono::Vehicle suspension file.
 
@@ -120,6 +168,8 @@ def load(
       anything else raises :class:`jaxsusp.InputError`).
     - `steering`: Chrono JSON only: a Chrono ``RackPinion`` steering file.
     - `loaded_radius`: Chrono JSON only: the loaded radius (mm) in place of the default.
+    - `unsteered`: Chrono JSON only: a rear suspension, its tie rods toe links to the body
+      (no rack; a ``SemiTrailingArm`` is unsteered anyway).
 
     **Returns:** a :class:`jaxsusp.Model`.
 
@@ -138,21 +188,36 @@ def load(
         )
     path = Path(path)
     if path.suffix.lower() == ".json":
-        data, note = chrono_config(path, steering=steering, loaded_radius=loaded_radius)
+        data, note = chrono_config(
+            path, steering=steering, loaded_radius=loaded_radius, unsteered=unsteered
+        )
         warn_note(note)
         return load_config(Section(data, "", str(path)), mode=mode)
-    if steering is not None or loaded_radius is not None:
+    if steering is not None or loaded_radius is not None or unsteered:
         raise ConfigError(
-            f"{path}: steering= and loaded_radius= apply to Chrono JSON files only; "
+            f"{path}: steering=, loaded_radius= and unsteered= apply to Chrono JSON files only; "
             "a TOML config gives [steering] and [wheel] loaded_radius"
         )
     cfg = read_toml(path)
     return load_config(cfg, mode=mode)
 
 
+def config_steered(cfg: Section) -> bool:
+    """Whether a parsed config's axle steers (tie rods to a rack; :attr:`Model.steered`);
+    a config whose template or hardpoints are not valid counts as steered (load reports
+    what is wrong)."""
+    spec = TEMPLATES.get(cfg.data.get("template"))
+    hp = cfg.data.get("hardpoints")
+    if spec is None or not isinstance(hp, dict):
+        return True
+    return steered_points(spec, hp)
+
+
 def load_loadcases(path) -> tuple:
-    """The load cases of a config (its ``[[loadcase]]`` tables, or the standard suite).
+    """The load cases of a config (its ``[[loadcase]]`` tables, or the standard suite; an
+    unsteered axle's has no steering sweep).
 
     **Raises:** :class:`jaxsusp.ConfigError` naming the file, the load case and the key.
     """
-    return loadcases_from_config(read_toml(Path(path)))
+    cfg = read_toml(Path(path))
+    return loadcases_from_config(cfg, config_steered(cfg))

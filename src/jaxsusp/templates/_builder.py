@@ -55,6 +55,36 @@ class TemplateSpec:
     corner: Callable[..., Any]  # corner(builder, side) -> the carrier body
     lower_arm: str  # body carrying arb_link_lower
     doc: dict = field(default_factory=dict)  # hardpoint -> meaning
+    # "tierod": tie rods to a rack, or toe links to the body in their place
+    # (``toe_link_inner`` / ``toe_link_outer``: an unsteered axle); "toe_link": always toe
+    # links (a rear template); "none": the carrier's own pivots set its toe (no rack).
+    toe: str = "tierod"
+    # axle(builder, carriers): elements between the two corners (a twist beam's cross beam)
+    axle: Callable[..., Any] | None = None
+
+
+TIEROD = ("tierod_inner", "tierod_outer")
+TOE_LINK = ("toe_link_inner", "toe_link_outer")
+TOE_LINK_DOC = {
+    "toe_link_inner": "toe link, body end (bushing [bushings.toe_link] / universal joint)",
+    "toe_link_outer": "toe link, wheel-carrier end (ball joint, or [bushings.toe_link_outer])",
+}
+
+
+def steered_points(spec: TemplateSpec, names) -> bool:
+    """Whether a corner's hardpoint names make a steered axle: a template with tie rods
+    steers unless the toe links' points replace the tie rods'."""
+    if spec.toe != "tierod":
+        return False
+    return not any(n in names for n in TOE_LINK)
+
+
+def required_points(spec: TemplateSpec, steered: bool) -> tuple:
+    """The hardpoints a corner needs: the template's, with the toe links' in place of the
+    tie rods' on an unsteered axle of a steerable template."""
+    if spec.toe != "tierod" or steered:
+        return spec.hardpoints
+    return tuple(n for n in spec.hardpoints if n not in TIEROD) + TOE_LINK
 
 
 class AxleBuilder:
@@ -112,8 +142,9 @@ class AxleBuilder:
         self.joints.append(Orientation(name=self.k(name) + ":orient", i=i, j=j, kind="fixed"))
 
     # -- elements
-    def bushing(self, name, body, point, axis, kinematic: str, kin_axis=None):
-        """A bushing to the chassis at ``point``; ``kinematic`` names its rigid replacement.
+    def bushing(self, name, body, point, axis, kinematic: str, kin_axis=None, to=CHASSIS):
+        """A bushing to the chassis (or to the body ``to``) at ``point``; ``kinematic`` names
+        its rigid replacement.
 
         ``kinematic``: ``"spherical"``; ``"inline"`` (the point may slide along
         ``kin_axis`` only: second pivot of an arm); ``"universal"`` (spherical with the spin
@@ -135,14 +166,14 @@ class AxleBuilder:
                     Inline(
                         name=self.k(name),
                         i=body,
-                        j=CHASSIS,
+                        j=to,
                         key=self.k(point),
                         axis=kin_axis,
                         hint=h,
                     )
                 )
                 return
-            self.spherical(name, body, CHASSIS, point)
+            self.spherical(name, body, to, point)
             if kinematic in ("universal", "revolute"):
                 if kinematic == "universal" and b is not None and b.has("spin_axis"):
                     kin_axis = self._frame_axis(b, "spin_axis")
@@ -151,7 +182,7 @@ class AxleBuilder:
                     Orientation(
                         name=self.k(name) + (":spin" if kinematic == "universal" else ":axis"),
                         i=body,
-                        j=CHASSIS,
+                        j=to,
                         kind=kinematic,
                         axis=kin_axis,
                         hint=h,
@@ -174,7 +205,7 @@ class AxleBuilder:
         bushing = Bushing(
             name=self.k(name),
             i=body,
-            j=CHASSIS,
+            j=to,
             key=self.k(point),
             axis=axis,
             x_ref=(0.0, 0.0, 1.0),
@@ -370,7 +401,7 @@ def derived(model: Model, free_length_mm: float | None = None) -> Model:
     from .._parameters import replace_element
 
     pts = dict(model.points)
-    if "rack_center" in pts:
+    if "rack_center" in pts and "L.tierod_inner" in pts:
         pts["rack_center"] = rack_center(pts)
     model = eqx.tree_at(lambda m: m.points, model, pts)
     for e in model.elements:
@@ -385,13 +416,24 @@ def derived(model: Model, free_length_mm: float | None = None) -> Model:
 
 def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, file: str) -> Model:
     b = AxleBuilder(cfg, spec, points_mm, mode)
+    steered = steered_points(spec, [k[2:] for k in b.points])
     carriers = []
     for side in ("L", "R"):
         b.side = side
         carriers.append(spec.corner(b, side))
-    # Rack: a body translating along y, with the tie rods' inner points on it.
+        if not steered and b.has_point("toe_link_inner"):
+            _toe_link(b, carriers[-1])
+    if spec.axle is not None:
+        b.side = "C"
+        spec.axle(b, carriers)
+    # Rack: a body translating along y, with the tie rods' inner points on it. An unsteered
+    # axle keeps it as a placeholder joined to nothing (Model.steered).
     b.side = "C"
-    b.points["rack_center"] = rack_center(b.points)
+    if steered:
+        b.points["rack_center"] = rack_center(b.points)
+    else:
+        wc = 0.5 * (b.points["L.wheel_center"] + b.points["R.wheel_center"])
+        b.points["rack_center"] = np.array([wc[0], 0.0, wc[2]])
     b.bodies.append("rack")
     b.refs.append("rack_center")
     rack = len(b.bodies) - 1
@@ -401,10 +443,11 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         )
     )
     b.joints.append(Orientation(name="rack:orient", i=rack, j=CHASSIS, kind="fixed"))
-    for side in ("L", "R"):
-        b.side = side
-        b.distance("tierod", carriers[side == "R"], "tierod_outer", rack, "tierod_inner")
-    steering = _steering(cfg, rack)
+    if steered:
+        for side in ("L", "R"):
+            b.side = side
+            b.distance("tierod", carriers[side == "R"], "tierod_outer", rack, "tierod_inner")
+    steering = _steering(cfg, rack) if steered else _placeholder_steering(cfg, rack)
     _arb(cfg, b, spec)
 
     wsec = cfg.table("wheel", required=True)
@@ -440,7 +483,7 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         wheels=wheels,
         # Static data: what changes the structure or the formulas, not where it came from (the
         # config's file name would make same-structure models compile separately).
-        info=(("template", spec.name), ("mode", mode)),
+        info=(("template", spec.name), ("mode", mode)) + (() if steered else (("steered", False),)),
         vehicle=_vehicle(cfg),
     )
 
@@ -465,6 +508,44 @@ def _vehicle(cfg: Section) -> Vehicle:
                 raise sec.error(key, f"expected a fraction between 0 and 1, got {v:g}")
             out[key] = v
     return Vehicle(**out)
+
+
+def _toe_link(b: AxleBuilder, carrier: int):
+    """A toe link in place of the tie rod: a body from ``toe_link_inner`` (a bushing to the
+    body, ``[bushings.toe_link]``, local z along the link toward the carrier; kinematic: a
+    universal joint) to ``toe_link_outer`` (a ball joint on the carrier, or a bushing there,
+    ``[bushings.toe_link_outer]``, same local z; kinematic: a ball joint)."""
+    link = b.body("toe_link", "toe_link_outer")
+    axis = b.axis("toe_link_inner", "toe_link_outer")
+    b.bushing("toe_link", link, "toe_link_inner", axis, "universal", kin_axis=axis)
+    bushings = b.cfg.data.get("bushings", {})
+    if "toe_link_outer" in bushings:
+        b.bushing("toe_link_outer", link, "toe_link_outer", axis, "spherical", to=carrier)
+    else:
+        b.spherical("toe_link_outer", carrier, link, "toe_link_outer")
+
+
+# The placeholder rack of an unsteered axle sits on a column of these rates: 1e5 N/m at the
+# rack, the solver's force scale. Nothing else acts on it, so they move nothing else.
+PLACEHOLDER_GAIN = 1.0  # m of rack travel per rad
+
+
+def _placeholder_steering(cfg: Section, rack: int) -> Steering:
+    if cfg.table("steering") is not None:
+        raise cfg.table("steering").error(
+            None,
+            "an unsteered axle (toe links to the body, or a template without tie rods) has no "
+            "steering system; remove [steering], or give tierod_inner / tierod_outer in "
+            "place of the toe links",
+        )
+    k = 2.0 * 1e5 * PLACEHOLDER_GAIN**2  # two rates in series: 1e5 N*m/rad
+    return Steering(
+        rack=rack,
+        pinion_ratio=jnp.asarray(2.0 * jnp.pi * PLACEHOLDER_GAIN),
+        hardy_disc_rate=jnp.asarray(k),
+        torsion_bar_rate=jnp.asarray(k),
+        boost=None,
+    )
 
 
 def _steering(cfg: Section, rack: int) -> Steering:
@@ -534,7 +615,7 @@ def _arb(cfg: Section, b: AxleBuilder, spec: TemplateSpec):
 
 
 def distinct_check(file, spec: TemplateSpec, points_mm: dict, table="hardpoints"):
-    for a, c in spec.distinct:
+    for a, c in spec.distinct + (TOE_LINK,):
         pa, pc = points_mm.get(f"L.{a}"), points_mm.get(f"L.{c}")
         if pa is None or pc is None:
             continue
