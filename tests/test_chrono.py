@@ -56,9 +56,9 @@ SWEPT = [
     "generic_suspension_MacPhersonStrut.json",
     "generic_suspension_MultiLink.json",
     "sedan_suspension_Sedan_MultiLink.json",
+    "generic_suspension_SemiTrailingArm.json",
 ]
 REFUSED = {
-    "generic_suspension_SemiTrailingArm.json": ["SemiTrailingArm", "not supported", "tie rod"],
     "generic_steering_RackPinion.json": ["not a suspension file", "Steering", "steering="],
     "hmmwv_steering_HMMWV_RackPinion.json": ["not a suspension file", "steering="],
     "hmmwv_steering_HMMWV_PitmanArm.json": ["not a suspension file", "steering="],
@@ -283,6 +283,32 @@ def test_warning_names_dropped_keys_and_defaults():
     # translation to act on in a revolute joint).
     assert "Bushing Data (Damping Linear, Damping Rotational)" in msg
     assert "Location" not in msg and "Bushing Data (Stiffness" not in msg
+
+
+def test_unsteered_imports():
+    # The semi-trailing arm has no tie rod: unsteered, its arm on the two chassis pivots.
+    model = load("generic_suspension_SemiTrailingArm.json")
+    assert not model.steered and model.meta("template") == "semi_trailing_arm"
+    d = read_json(DATA / "generic_suspension_SemiTrailingArm.json")["Trailing Arm"]
+    for key, name in (
+        ("L.arm_inner", "Location Chassis Inner"),
+        ("L.arm_outer", "Location Chassis Outer"),
+    ):
+        x, y, z = d[name]  # ISO (x forward, y left), m -> Adams (x rearward, y right)
+        got = np.asarray(model.points[key])
+        assert got[:2] == pytest.approx([-x, -y], abs=1e-12)
+    # A rear double wishbone with unsteered=True: its tie rods are toe links to the body.
+    rear = load("hmmwv_suspension_HMMWV_DoubleWishboneRear.json", unsteered=True)
+    assert not rear.steered and "L.toe_link" in rear.body_names
+    steered = load("hmmwv_suspension_HMMWV_DoubleWishboneRear.json")
+    np.testing.assert_array_equal(
+        np.asarray(rear.points["L.toe_link_inner"]), np.asarray(steered.points["L.tierod_inner"])
+    )
+    with pytest.raises(jaxsusp.ConfigError, match="steering= was given for an unsteered"):
+        jaxsusp.load(
+            DATA / "generic_suspension_SemiTrailingArm.json",
+            steering=DATA / "generic_steering_RackPinion.json",
+        )
 
 
 @pytest.mark.parametrize("name", sorted(REFUSED))

@@ -11,15 +11,23 @@ import numpy as np
 import pytest
 
 import jaxsusp
-from conftest import CONFIGS
-from helpers import wheel_displacement
+from helpers import load_named, wheel_displacement
 from jaxsusp._equilibrium import Drivers, Loads, _solve
 from jaxsusp._units import DEG
 
 # Compiles sweeps of whole axles: not in the fast subset (pytest -m 'not slow').
 pytestmark = pytest.mark.slow
 
-CONFIG_NAMES = ["double_wishbone", "macpherson", "multilink_front"]
+# The front axles, and the unsteered rear ones (toe links, a twist beam, a semi-trailing arm
+# from Chrono): their rack rows and columns are zero.
+CONFIG_NAMES = [
+    "double_wishbone",
+    "macpherson",
+    "multilink_front",
+    "rear_multilink",
+    "twist_beam",
+    "generic_suspension_SemiTrailingArm.json",
+]
 H_FORCE = 1.0  # N
 H_MOMENT = 0.1  # N*m (the EPS boost is strongly nonlinear near zero torque)
 
@@ -51,7 +59,8 @@ def perturbation_loads(base: Loads):
 
 @pytest.fixture(scope="module", params=CONFIG_NAMES)
 def case(request):
-    model = jaxsusp.load(CONFIGS / f"{request.param}.toml")
+    name = request.param
+    model = load_named(name if name.endswith(".json") else f"{name}.toml")
     state = jaxsusp.solve(model, (10.0, 10.0), 0.0)
     C = np.asarray(jaxsusp.compliance_matrix(model, state))
     drivers = Drivers(
@@ -77,8 +86,12 @@ def case(request):
 
 
 def test_compliance_matches_finite_differences(case):
-    name, _, _, C, C_fd = case
-    for j in list(range(12)) + [13]:
+    name, model, _, C, C_fd = case
+    if not model.steered:  # no rack: its rows and columns are zero, the wheels' are C_fd's
+        assert np.max(np.abs(C[12:])) == 0.0 and np.max(np.abs(C[:, 12:])) == 0.0
+        C_fd = C_fd.copy()
+        C_fd[12:] = 0.0
+    for j in list(range(12)) + ([13] if model.steered else []):
         scale = np.max(np.abs(C[:, j]))
         err = np.max(np.abs(C_fd[:, j] - C[:, j]))
         assert err <= 1e-5 * scale, (name, j, err / scale)
@@ -94,12 +107,13 @@ def test_compliance_is_symmetric(case):
 
 def test_mirror_symmetric_axle_has_equal_sides(case):
     name, model, state, C, _ = case
-    from jaxsusp._outputs import AXLE_ONLY, BY_KEY
+    from jaxsusp._outputs import AXLE_ONLY, BY_KEY, STEERED_ONLY
 
     cv = jaxsusp.characteristics(model, state)
     for key in jaxsusp.SIDE_KEYS:
-        if BY_KEY[key].sweep_only:  # slopes along a sweep: not at one state
-            assert key not in cv["left"], key
+        if BY_KEY[key].sweep_only or (not model.steered and key in STEERED_ONLY):
+            # Slopes along a sweep: not at one state; an unsteered axle's missing values.
+            assert key not in cv["left"] and key not in cv["right"], key
             continue
         left, right = float(cv["left"][key]), float(cv["right"][key])
         if np.isnan(left) and np.isnan(right):  # not defined (no bar; not this axle's)

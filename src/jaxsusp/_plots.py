@@ -491,3 +491,71 @@ def plot_doe(problem, design, table: list, title: str, out):
     fig.tight_layout()
     save_figure(fig, out / "correlation.png", dpi=110)
     plt.close(fig)
+
+
+def layout_figure(model, title: str = ""):
+    """The axle's layout at design in three views (side x-z, rear y-z, top x-y; Adams frame,
+    mm): each body drawn as lines from its reference point to the points where its joints and
+    elements act (a link is the line between its ends), joints to the body as squares,
+    springs and two-force links as lines of their own, the wheel centres as circles. Drawn
+    from the model itself, so it shows what is simulated, for any template."""
+    from ._model import CHASSIS
+
+    plt = _plt()
+    pts = {k: np.asarray(v, float) * 1e3 for k, v in model.points.items()}
+    attached: dict = {b: set() for b in range(model.n_bodies)}
+    to_body, lines = set(), []
+    placeholder = () if model.steered else (model.rack,)  # an unsteered axle's (Model.steered)
+    items = [
+        it
+        for it in list(model.joints) + list(model.elements)
+        if getattr(it, "i", None) not in placeholder
+    ]
+    for it in items:
+        keys = []
+        for end, key in (("i", "key_i"), ("j", "key_j")):
+            if hasattr(it, key):
+                keys.append((getattr(it, end), getattr(it, key)))
+        if not keys and hasattr(it, "key"):
+            keys = [(it.i, it.key), (it.j, it.key)]
+        if len(keys) == 2 and keys[0][1] != keys[1][1]:
+            lines.append((keys[0][1], keys[1][1], type(it).__name__))
+        for body, key in keys:
+            if body == CHASSIS:
+                to_body.add(key)
+            elif key in pts:
+                attached[body].add(key)
+    views = (("side view", 0, 2, "x (rearward) [mm]"), ("rear view", 1, 2, "y (right) [mm]"))
+    views += (("top view", 1, 0, "y (right) [mm]"),)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, (name, a, b, xl) in zip(axes, views):
+        for n, body in enumerate(attached):
+            if body in placeholder:
+                continue
+            ref = pts[model.body_ref[body]]
+            c = colours[n % len(colours)]
+            for key in sorted(attached[body]):
+                ax.plot([ref[a], pts[key][a]], [ref[b], pts[key][b]], "-", color=c, lw=2)
+        for ki, kj, kind in lines:
+            style = ":" if kind in ("CoilSpring", "Stop") else "--"
+            ax.plot([pts[ki][a], pts[kj][a]], [pts[ki][b], pts[kj][b]], style, color="0.3", lw=1)
+        for key in sorted(to_body):
+            ax.plot(pts[key][a], pts[key][b], "s", color="k", ms=5)
+        for w in model.wheels:
+            wc = pts[w.center_key]
+            ax.plot(wc[a], wc[b], "o", color="k", ms=9, mfc="none", mew=2)
+        ax.set_title(name)
+        ax.set_xlabel(xl)
+        ax.set_ylabel({2: "z (up) [mm]", 0: "x (rearward) [mm]"}[b])
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+    axes[2].invert_yaxis()  # front at the top of the top view
+    fig.suptitle(
+        (title + ": " if title else "")
+        + f"{model.meta('template')} (lines: bodies; squares: to the body; dashed: links "
+        "and the beam; dotted: springs and stops; circles: wheel centres)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
