@@ -62,6 +62,9 @@ def test_shipped_configs_trigger_nothing(path, mode):
         warnings.simplefilter("error", PlausibilityWarning)
         model = jaxsusp.load(path, mode=mode)
     sigma, _ = design_conditioning(model)
+    if model.meta("template") == "twist_beam":  # its joints leave the beam's motions free:
+        assert sigma is None  # the check does not apply (the beam is elastic in either mode)
+        return
     assert sigma > 5 * NEAR_SINGULAR_M  # 0.043 (MacPherson) .. 0.062 m
 
 
@@ -70,14 +73,10 @@ def test_chrono_files_trigger_nothing():
     for path in CHRONO:
         with warnings.catch_warnings(record=True) as rec:
             warnings.simplefilter("always")
-            try:
-                jaxsusp.load(path)
-            except jaxsusp.ConfigError as exc:
-                assert "not supported" in str(exc)  # the semi-trailing arm
-                continue
+            jaxsusp.load(path)
         assert not plausibility(rec), plausibility(rec)
         n += 1
-    assert n == 10
+    assert n == 11  # the semi-trailing arm among them
 
 
 def test_load_time_checks_are_cheap():

@@ -160,8 +160,11 @@ def kinematic_model(model: Model, cfg: Section | None = None) -> Model | None:
         "template": spec.name,
         "wheel": {"loaded_radius": float(model.wheels[0].loaded_radius) * 1e3},
         "spring": {"rate": 1.0, "preload": 0.0},
-        "steering": {"pinion_ratio": 50.0, "hardy_disc_rate": 1.0, "torsion_bar_rate": 1.0},
     }
+    if model.steered:
+        data["steering"] = {"pinion_ratio": 50.0, "hardy_disc_rate": 1.0, "torsion_bar_rate": 1.0}
+    if spec.axle is not None:  # a twist beam's cross beam: the structure, kept elastic
+        data["beam"] = {"stiffness": [1.0, 1.0, 1.0], "torsional": [1.0, 1.0, 1.0]}
     if any(isinstance(e, TorsionBar) for e in model.elements):
         data["arb"] = {"rate": 1.0}
     if cfg is not None and isinstance(cfg.data.get("bushings"), dict):
@@ -174,7 +177,8 @@ def kinematic_model(model: Model, cfg: Section | None = None) -> Model | None:
         return None
     if kin.body_names != model.body_names:
         return None
-    elements = tuple(e for e in model.elements if not isinstance(e, Bushing))
+    kept = {e.name for e in kin.elements if isinstance(e, Bushing)}  # a twist beam's beam
+    elements = tuple(e for e in model.elements if not isinstance(e, Bushing) or e.name in kept)
     info = tuple((k, "kinematic" if k == "mode" else v) for k, v in model.info)
     return dataclasses.replace(model, joints=kin.joints, elements=elements, info=info)
 

@@ -525,8 +525,11 @@ def layout_figure(model, title: str = ""):
                 to_body.add(key)
             elif key in pts:
                 attached[body].add(key)
-    views = (("side view", 0, 2, "x (rearward) [mm]"), ("rear view", 1, 2, "y (right) [mm]"))
-    views += (("top view", 1, 0, "y (right) [mm]"),)
+    views = (
+        ("side view", 0, 2, "x (rearward) [mm]"),
+        ("rear view", 1, 2, "y (right) [mm]"),
+        ("top view", 1, 0, "y (right) [mm]"),
+    )
     fig, axes = plt.subplots(1, 3, figsize=(15, 5))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, (name, a, b, xl) in zip(axes, views):

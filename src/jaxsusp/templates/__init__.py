@@ -206,7 +206,7 @@ def config_steered(cfg: Section) -> bool:
     """Whether a parsed config's axle steers (tie rods to a rack; :attr:`Model.steered`);
     a config whose template or hardpoints are not valid counts as steered (load reports
     what is wrong)."""
-    spec = TEMPLATES.get(cfg.data.get("template"))
+    spec = TEMPLATES.get(str(cfg.data.get("template")))
     hp = cfg.data.get("hardpoints")
     if spec is None or not isinstance(hp, dict):
         return True

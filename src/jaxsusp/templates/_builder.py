@@ -531,8 +531,9 @@ PLACEHOLDER_GAIN = 1.0  # m of rack travel per rad
 
 
 def _placeholder_steering(cfg: Section, rack: int) -> Steering:
-    if cfg.table("steering") is not None:
-        raise cfg.table("steering").error(
+    sec = cfg.table("steering")
+    if sec is not None:
+        raise sec.error(
             None,
             "an unsteered axle (toe links to the body, or a template without tie rods) has no "
             "steering system; remove [steering], or give tierod_inner / tierod_outer in "
