@@ -4,21 +4,17 @@
   held: the same states, C equal to the steered C's Schur complement on the rack travel
   (C - c_:,14 c_14,: / c_14,14), and every output they share, to 1e-12.
 - The values that need a rack are absent, never numbers; what steers is refused.
-- The gradients of r_e and of roll steer with respect to a hardpoint and a rate of each new
-  template against central differences of the solved equilibrium.
-- Twist beam: parallel travel turns the axle about the line through its two body bushings
-  (the beam does not deform, by symmetry), in closed form.
+- The rear configs run the standard suite through the sweep command.
+
+The rear templates' gradients and closed forms: ``test_rear_templates.py``.
 """
 
-import warnings
-
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxsusp
-from conftest import CONFIGS, ROOT
+from conftest import CONFIGS
 from jaxsusp._outputs import STEERED_ONLY
 from jaxsusp._rotation import log_so3
 
@@ -89,6 +85,11 @@ def test_unsteered_results_have_no_steering_values(tmp_path):
         jaxsusp.run(model, jaxsusp.loadcase("s", "steering", -10.0, 10.0, 3))
     with pytest.raises(jaxsusp.InputError, match="no rack to steer"):
         jaxsusp.run(model, jaxsusp.loadcase("b", "braking", 0.0, 10.0, 3, steer=5.0))
+    for kw in ({"rack_travel": 5.0}, {"steering_wheel_angle": 10.0}):
+        with pytest.raises(jaxsusp.InputError, match="has no rack"):
+            jaxsusp.solve(model, (0.0, 0.0), **kw)
+    with pytest.raises(jaxsusp.InputError, match="loads.rack_force"):
+        jaxsusp.solve(model, (0.0, 0.0), loads=jaxsusp.Loads(rack_force=100.0))
 
 
 def test_steering_table_with_toe_links_is_refused(tmp_path):
@@ -133,98 +134,24 @@ def test_targets_on_steering_values_are_refused(tmp_path):
         load_problem(p)
 
 
-def _left(model, state):
-    return jaxsusp.characteristics(model, state)["left"]
-
-
-GRADIENT_CASES = [
-    # (config, hardpoint moved (left only, z), rate: (element name, field, index))
-    ("rear_multilink.toml", "toe_link_inner", ("L.toe_link", "k", 2)),
-    ("twist_beam.toml", "beam_shear_center", ("beam", "kt", 1)),
-    ("generic_suspension_SemiTrailingArm.json", "arm_inner", ("L.spring", "rate", None)),
-]
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("config,point,rate", GRADIENT_CASES, ids=lambda c: str(c)[:12])
-def test_gradients_of_r_e_and_roll_steer(config, point, rate):
-    if config.endswith(".json"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            model = jaxsusp.load(ROOT / "data" / "chrono" / config)
-    else:
-        model = jaxsusp.load(CONFIGS / config)
-    import equinox as eqx
+@pytest.mark.parametrize("config", ["rear_multilink.toml", "twist_beam.toml"])
+def test_rear_config_standard_suite(config, tmp_path):
+    # The sweep command on the standard suite (5 steps a case): every case converges, no
+    # steering sweep, the CSV says what is left out and has no steering-axis column.
+    import csv
 
-    from jaxsusp._parameters import replace_element
+    from helpers import run_cli
+    from jaxsusp._outputs import UNSTEERED_NOTE
 
-    name, field, idx = rate
-    e0 = model.element(name)
-    v0 = getattr(e0, field)
-
-    def moved(dz, s):
-        pts = dict(model.points)
-        key = f"L.{point}"
-        pts[key] = pts[key].at[2].add(dz)
-        m = eqx.tree_at(lambda m: m.points, model, pts)
-        v = v0 * s if idx is None else v0.at[idx].multiply(s)
-        return replace_element(m, name, **{field: v})
-
-    def values(dz, s):
-        m = moved(dz, s)
-        cv = _left(m, jaxsusp.solve(m, (5.0, 5.0)))
-        return jnp.stack([cv["r_e_mm"], cv["roll_steer_deg_per_deg"]])
-
-    jac = jax.jacfwd(values, argnums=(0, 1))(0.0, 1.0)
-    h, hs = 1e-4, 1e-4  # m, relative
-    fd_z = (values(h, 1.0) - values(-h, 1.0)) / (2 * h)
-    fd_s = (values(0.0, 1.0 + hs) - values(0.0, 1.0 - hs)) / (2 * hs)
-    for got, fd in ((jac[0], fd_z), (jac[1], fd_s)):
-        got, fd = np.asarray(got), np.asarray(fd)
-        assert np.all(np.isfinite(got))
-        np.testing.assert_allclose(got, fd, rtol=2e-4, atol=1e-6 * np.max(np.abs(fd)) + 1e-9)
-    assert np.max(np.abs(np.asarray(jac[0]))) > 0 and np.max(np.abs(np.asarray(jac[1]))) > 0
-
-
-def toe_camber_deg(s):
-    """Toe (+ toe-in) and camber (+ top outward) of a left wheel from its outboard spin axis
-    (Adams frame: x rearward, y right): toe-in turns the axis from -y toward -x, camber with
-    the top outward tilts it down."""
-    return np.degrees(np.arctan2(-s[0], -s[1])), -np.degrees(np.arcsin(s[2]))
-
-
-@pytest.mark.slow
-def test_twist_beam_parallel_travel_turns_about_the_bushing_line():
-    # Kinematic mode: ball joints at the body bushings. In parallel travel the two arms turn
-    # alike (mirror images), so the beam between them does not deform and the axle is a rigid
-    # body turning about the line through the bushings: each wheel centre stays on its circle
-    # about that line and the spin axis turns with the axle (toe and camber from rotating
-    # the design spin axis about the line by the angle that reaches the height).
-    model = jaxsusp.load(CONFIGS / "twist_beam.toml", mode="kinematic")
-    P = np.asarray(model.points["L.arm_pivot"])
-    Q = np.asarray(model.points["R.arm_pivot"])
-    u = (Q - P) / np.linalg.norm(Q - P)
-    wc0 = np.asarray(model.points["L.wheel_center"])
-    r0 = wc0 - P - ((wc0 - P) @ u) * u
-    case = jaxsusp.loadcase("p", "parallel_travel", -40.0, 40.0, 9)  # clear of the stops
-    res = jaxsusp.run(model, case)
-    s0 = np.asarray(model.wheels[0].spin_axis_design())
-    # The reference formulas give the config's static alignment at design.
-    assert toe_camber_deg(s0) == pytest.approx((0.2, -1.3), abs=1e-12)
-    arm = model.body("L.arm")
-    for k, dz in enumerate(case.values):
-        # The angle about u that lifts the wheel centre by dz (u is along y here: a turn in
-        # the x-z plane about the bushing line).
-        R = np.asarray(res.states.poses.R[k, arm])
-        w = np.asarray(log_so3(jnp.asarray(R)))
-        angle = float(w @ u)
-        assert np.linalg.norm(w - angle * u) < 1e-10  # a turn about the bushing line only
-        c, s = np.cos(angle), np.sin(angle)
-        rot = c * np.eye(3) + s * np.cross(np.eye(3), u) + (1 - c) * np.outer(u, u)
-        wc = np.asarray(res.states.poses.p[k, arm])
-        np.testing.assert_allclose(wc, P + rot @ (wc0 - P), atol=1e-10)
-        assert wc[2] - wc0[2] == pytest.approx(dz * 1e-3, abs=1e-10)
-        toe, camber = toe_camber_deg(rot @ s0)
-        assert float(res.values["left"]["toe_deg"][k]) == pytest.approx(toe, abs=1e-9)
-        assert float(res.values["left"]["camber_deg"][k]) == pytest.approx(camber, abs=1e-9)
-    assert np.linalg.norm(r0) > 0.4
+    out = tmp_path / "out"
+    r = run_cli("sweep", CONFIGS / config, "--steps", "5", "--no-plots", "--out", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert UNSTEERED_NOTE in r.stdout
+    csvs = sorted(p.stem for p in out.glob("*.csv"))
+    assert len(csvs) == 12 and "steering" not in csvs, csvs
+    with open(out / "braking_left.csv") as fh:
+        assert fh.readline().strip() == f"# {UNSTEERED_NOTE}"
+        head = next(csv.reader(fh))
+    assert "left_r_e_mm" in head and "eq15_rz_change_deg" in head
+    assert not [h for h in head if "r_k" in h or "rack" in h or "kpi" in h or "caster" in h]

@@ -167,6 +167,11 @@ def characteristics(
     ``steering_wheel_angle_deg``, ``torsion_bar_torque_Nm``. Axle keys:
     ``roll_center_height_mm``, ``roll_center_y_mm``, ``roll_rate_Nmm_per_deg``, ``track_mm``
     (between the tyre contact points); a sweep adds steer angles and the Ackermann error.
+
+    An unsteered axle (``model.steered`` false: toe links to the body, no rack) has no
+    steering axis: the keys of :data:`jaxsusp._outputs.STEERED_ONLY` (r_k, n_k, p_k,
+    i_steer, both steer axes, the steering ratio) are absent, never numbers, and ``"rack"``
+    is an empty dict; its elastic axis and every other value are reported.
     """
     if C is None or C.shape[0] == 18:
         Cx = compliance_matrix(model, state, spring_locks=True)

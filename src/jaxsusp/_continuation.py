@@ -553,6 +553,13 @@ def sweep(
                 )
     if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1:
         raise InputError(f"{who}: max_steps: expected an integer >= 1, got {max_steps!r}")
+    if not model.steered:
+        for what, v in (("rack_travel", rt), ("loads.rack_force", loads.rack_force)):
+            if not _traced(v) and bool(np.any(np.asarray(v) != 0.0)):
+                raise InputError(
+                    f"{who}: {what}: an unsteered axle (toe links to the body) has no rack; "
+                    "leave it at 0"
+                )
     drivers = jax.vmap(lambda w, r: Drivers(w, r))(wt, rt)
     res = continuation(model, drivers, loads, Loads(), max_steps)
     if throw and not _traced(res.C):

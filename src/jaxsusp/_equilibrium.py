@@ -673,6 +673,8 @@ def solve(
     """
     require_float64()
     _check_arguments(model, loads, init)
+    if not model.steered:
+        _check_unsteered(rack_travel, steering_wheel_angle, loads)
     if loads is None:
         loads = Loads()
     by_rack = steering_wheel_angle is None
@@ -714,6 +716,23 @@ def _check_arguments(model, loads, init) -> None:
             f"jaxsusp.solve: init: expected a jaxsusp.State (what an earlier solve returned), "
             f"got {type(init).__name__}"
         )
+
+
+def _check_unsteered(rack_travel, steering_wheel_angle, loads) -> None:
+    """An :class:`InputError` for a steering input given to an unsteered axle (no rack,
+    :attr:`Model.steered`): it would only move the placeholder rack. Traced values pass."""
+    for name, v in (
+        ("rack_travel", rack_travel),
+        ("steering_wheel_angle", steering_wheel_angle),
+        ("loads.rack_force", None if loads is None else loads.rack_force),
+    ):
+        if v is None or _is_traced(v):
+            continue
+        if np.any(np.asarray(v) != 0.0):
+            raise InputError(
+                f"jaxsusp.solve: {name}: an unsteered axle (toe links to the body) has no rack; "
+                f"got {np.asarray(v).tolist()!r} (leave it at 0)"
+            )
 
 
 def failure_message(state: State) -> str:

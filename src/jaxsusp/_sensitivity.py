@@ -28,7 +28,7 @@ from ._config import ConfigError, Section
 from ._continuation import continuation, run
 from ._design import CENTRE_LINE, Design, parse_variables
 from ._loadcases import LoadCase
-from ._outputs import AXLE_KEYS, RACK_KEYS, SIDE_KEYS
+from ._outputs import AXLE_KEYS, RACK_KEYS, SIDE_KEYS, STEERED_ONLY
 from ._parameters import AXES, CURVES, RATES, beam_entries, bushing_entries
 
 DEFAULT_VALUES = (
@@ -170,6 +170,13 @@ def _run(design: Design, case: LoadCase, keys: tuple, side: str, x):
     return out, np.asarray(res.converged)
 
 
+def _default_keys(design: Design, values) -> tuple:
+    """`values` as a tuple; the default set without what an unsteered axle lacks."""
+    if values is DEFAULT_VALUES and not design.model.steered:
+        return tuple(k for k in values if k not in STEERED_ONLY)
+    return tuple(values)
+
+
 def _check_keys(design: Design, keys: tuple, side: str):
     if side not in ("left", "right"):
         raise ValueError(f"side: expected 'left' or 'right', got {side!r}")
@@ -180,6 +187,11 @@ def _check_keys(design: Design, keys: tuple, side: str):
             raise ValueError(
                 f"unknown value {k!r}; expected a per-wheel value ({', '.join(SIDE_KEYS)}) "
                 f"or one of {', '.join(RACK_AXLE_KEYS)}"
+            )
+        if not design.model.steered and k in STEERED_ONLY:
+            raise ValueError(
+                f"value {k!r} is not defined for an unsteered axle (toe links to the body, no "
+                "rack); its elastic axis (r_e_mm, n_e_mm, p_e_mm) and the other K&C values are"
             )
 
 
@@ -197,7 +209,7 @@ def sensitivity(
     reverse mode would need one per value and step). `x`: the variables' values (config
     units), default the design's. Steps that did not converge are NaN.
     """
-    keys = tuple(values)
+    keys = _default_keys(design, values)
     _check_keys(design, keys, side)
     x = jnp.asarray(design.x0 if x is None else x, float)
     J, (v, conv) = _jacobian(design, keys, side, x, case.arrays())
@@ -235,7 +247,7 @@ def sensitivity_fd(
     `columns`: variable indices (or names). Hardpoints are stepped by ±`h_mm`, rates and
     curve scales by ±`h_rel` of their value.
     """
-    keys = tuple(values)
+    keys = _default_keys(design, values)
     _check_keys(design, keys, side)
     names = [v.name for v in design.variables]
     for c in columns:
