@@ -3,8 +3,8 @@ central differences and the twist beam's closed forms.
 
 - The gradients of r_e and of roll steer with respect to a hardpoint and a rate of each new
   template against central differences of the solved equilibrium.
-- Twist beam: parallel travel turns the axle about the line through its two body bushings
-  (the beam does not deform, by symmetry), in closed form; with a beam free in torsion and
+- Twist beam: with a rigid beam, parallel travel turns the axle about the line through its
+  two body bushings, in closed form; with a beam free in torsion and
   stiff in bending, roll steer and roll camber are those of each arm turning about the line
   from its bushing through the shear centre (first order); roll steer against a sweep.
 """
@@ -82,13 +82,19 @@ def toe_camber_deg(s):
 
 
 @pytest.mark.slow
-def test_twist_beam_parallel_travel_turns_about_the_bushing_line():
-    # Kinematic mode: ball joints at the body bushings. In parallel travel the two arms turn
-    # alike (mirror images), so the beam between them does not deform and the axle is a rigid
-    # body turning about the line through the bushings: each wheel centre stays on its circle
-    # about that line and the spin axis turns with the axle (toe and camber from rotating
-    # the design spin axis about the line by the angle that reaches the height).
-    model = jaxsusp.load(CONFIGS / "twist_beam.toml", mode="kinematic")
+def test_twist_beam_parallel_travel_turns_about_the_bushing_line(tmp_path):
+    # Kinematic mode: ball joints at the body bushings. With an (almost) infinitely stiff beam
+    # the two arms are one rigid axle on two ball joints: it turns about the line through
+    # them, each wheel centre on its circle about that line and the spin axis turning with
+    # the axle (toe and camber from rotating the design spin axis about the line by the angle
+    # that reaches the height). A real beam bends under the symmetric loads of parallel
+    # travel (it does not twist); the closed form is the rigid-beam case.
+    text = (CONFIGS / "twist_beam.toml").read_text()
+    i, j = text.index("[beam]"), text.index("[spring]")
+    beam = "[beam]\nstiffness = [1.0e9, 1.0e9, 1.0e9]\ntorsional = [1.0e12, 1.0e12, 1.0e12]\n\n"
+    path = tmp_path / "rigid_beam.toml"
+    path.write_text(text[:i] + beam + text[j:])
+    model = jaxsusp.load(path, mode="kinematic")
     P = np.asarray(model.points["L.arm_pivot"])
     Q = np.asarray(model.points["R.arm_pivot"])
     u = (Q - P) / np.linalg.norm(Q - P)
@@ -106,15 +112,15 @@ def test_twist_beam_parallel_travel_turns_about_the_bushing_line():
         R = np.asarray(res.states.poses.R[k, arm])
         w = np.asarray(log_so3(jnp.asarray(R)))
         angle = float(w @ u)
-        assert np.linalg.norm(w - angle * u) < 1e-10  # a turn about the bushing line only
+        assert np.linalg.norm(w - angle * u) < 1e-8  # a turn about the bushing line only
         c, s = np.cos(angle), np.sin(angle)
         rot = c * np.eye(3) + s * np.cross(np.eye(3), u) + (1 - c) * np.outer(u, u)
         wc = np.asarray(res.states.poses.p[k, arm])
-        np.testing.assert_allclose(wc, P + rot @ (wc0 - P), atol=1e-10)
+        np.testing.assert_allclose(wc, P + rot @ (wc0 - P), atol=1e-8)
         assert wc[2] - wc0[2] == pytest.approx(dz * 1e-3, abs=1e-10)
         toe, camber = toe_camber_deg(rot @ s0)
-        assert float(res.values["left"]["toe_deg"][k]) == pytest.approx(toe, abs=1e-9)
-        assert float(res.values["left"]["camber_deg"][k]) == pytest.approx(camber, abs=1e-9)
+        assert float(res.values["left"]["toe_deg"][k]) == pytest.approx(toe, abs=1e-6)
+        assert float(res.values["left"]["camber_deg"][k]) == pytest.approx(camber, abs=1e-6)
     assert np.linalg.norm(r0) > 0.4
 
 

@@ -117,6 +117,14 @@ def test_steering_table_with_toe_links_is_refused(tmp_path):
         jaxsusp.load(p)
 
 
+def test_paper_command_refuses_an_unsteered_axle(tmp_path):
+    from helpers import run_cli
+
+    r = run_cli("paper", "--config", CONFIGS / "twist_beam.toml", "--out", tmp_path / "p")
+    assert r.returncode == 2 and "needs a steered axle" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "p").exists()
+
+
 def test_targets_on_steering_values_are_refused(tmp_path):
     text = (CONFIGS / "rear_multilink.toml").read_text()
     i = text.find("[optimize]")

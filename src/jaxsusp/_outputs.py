@@ -338,7 +338,9 @@ OUTPUTS = (
         "side",
         "deg/kNm",
         "aligning-torque steer [deg/kN·m]",
-        "toe per aligning torque on both wheels, C(6,6) + C(6,12)",
+        "rotation about +z per aligning torque on both wheels, C(6,6) + C(6,12) (Adams/Car's "
+        "steer compliance: + steers the left wheel to the left, i.e. toe-out of this wheel in "
+        "its own side's frame; not the toe-in sign of toe_deg)",
     ),
     _o(
         "aligning_torque_camber_deg_per_kNm",
@@ -352,7 +354,9 @@ OUTPUTS = (
         "side",
         "deg/kN",
         "lateral-force steer [deg/kN]",
-        "toe per lateral force (+y) at both contact patches",
+        "rotation about +z per lateral force (+y) at both contact patches (+ toe-out of this "
+        "wheel in its own side's frame, as Adams/Car's steer angle of the left wheel: the "
+        "opposite of toe_deg's sign)",
     ),
     _o(
         "lateral_force_camber_deg_per_kN",
@@ -366,7 +370,9 @@ OUTPUTS = (
         "side",
         "deg/kN",
         "braking-force steer [deg/kN]",
-        "toe per braking force (+x) at both contact patches",
+        "rotation about +z per braking force (+x) at both contact patches (+ toe-out of this "
+        "wheel in its own side's frame, as Adams/Car's steer angle of the left wheel: the "
+        "opposite of toe_deg's sign)",
     ),
     _o(
         "braking_force_camber_deg_per_kN",

@@ -64,6 +64,12 @@ def run(config=DEFAULT_CONFIG) -> dict:
     import jaxsusp
 
     model = jaxsusp.load(config)
+    if not model.steered:
+        raise jaxsusp.ConfigError(
+            f"{config}: the paper's analysis needs a steered axle (the kinematic steering "
+            "axis r_k, n_k, p_k and i_steer, the rack force of eq. 10); this one has toe links "
+            "and no rack: run python -m jaxsusp.sweep on it for its elastic axis and eq. 15"
+        )
     travel, braking = _cases()
     tr = jaxsusp.run(model, travel)
     br = jaxsusp.run(model, braking)

@@ -8,8 +8,9 @@ element between the two arms at its shear centre ``beam_shear_center`` (a hardpo
 centre line, y = 0): ``[beam]`` gives the rates of the relative motion of the right arm
 against the left there, ``stiffness = [x, y, z]`` (N/mm) and ``torsional = [x, y, z]``
 (N*mm/deg, about the global axes: y is the beam's torsion, x its bending in the vertical
-plane, z in the horizontal one). In parallel travel the beam does not deform: the axle
-turns about the line through the two body bushings. In opposite travel the beam twists and
+plane, z in the horizontal one). In parallel travel the beam does not twist (it bends under
+the symmetric loads); a rigid beam makes the axle turn about the line through the two body
+bushings. In opposite travel the beam twists and
 each arm turns about the line from its body bushing to the shear centre (for a beam stiff
 in bending): the shear centre's position sets the roll steer and roll camber, and the
 beam's bending the compliance toe under braking. There is no toe link and no rack; the
