@@ -162,4 +162,7 @@ def test_rear_config_standard_suite(config, tmp_path):
         assert fh.readline().strip() == f"# {UNSTEERED_NOTE}"
         head = next(csv.reader(fh))
     assert "left_r_e_mm" in head and "eq15_rz_change_deg" in head
-    assert not [h for h in head if "r_k" in h or "rack" in h or "kpi" in h or "caster" in h]
+    names = {k for k in STEERED_ONLY} | {
+        f"{g}_{k}" for g in ("left", "right", "axle") for k in STEERED_ONLY
+    }
+    assert not [h for h in head if h in names or h.startswith("held_rack") or "eq10" in h]
