@@ -745,9 +745,3 @@ def model_keys(steered: bool, group: str) -> tuple:
     """The keys of a group that an axle has: all of them with a rack, those not in
     :data:`STEERED_ONLY` without one."""
     return tuple(k for k in keys(group) if steered or k not in STEERED_ONLY)
-
-
-def without_steering(values: dict) -> dict:
-    """Results (``{group: {key: value}}``) of an unsteered axle with the keys it does not
-    have removed."""
-    return {g: {k: v for k, v in d.items() if k not in STEERED_ONLY} for g, d in values.items()}

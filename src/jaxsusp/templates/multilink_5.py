@@ -38,15 +38,22 @@ OPTIONAL = {
 }
 
 
-def corner(b, side):
-    bodies = {link: b.body(link, f"{link}_outer") for link in LINKS}
+def link_corner(b, links, spring_link):
+    """A carrier on links: each a body from a bushing at its chassis end (``*_inner``;
+    kinematic: a universal joint) to a ball joint on the carrier (``*_outer``); the spring
+    and stops on `spring_link`. Returns the carrier."""
+    bodies = {link: b.body(link, f"{link}_outer") for link in links}
     knuckle = b.body("knuckle", "wheel_center")
     for link, body in bodies.items():
         axis = b.axis(f"{link}_inner", f"{link}_outer")
         b.bushing(link, body, f"{link}_inner", axis, "universal", kin_axis=axis)
         b.spherical(f"{link}_outer", knuckle, body, f"{link}_outer")
-    b.spring_and_stops(bodies["lower"], CHASSIS)
+    b.spring_and_stops(bodies[spring_link], CHASSIS)
     return knuckle
+
+
+def corner(b, side):
+    return link_corner(b, LINKS, "lower")
 
 
 SPEC = TemplateSpec(

@@ -13,8 +13,8 @@ Kinematic mode replaces each body-end bushing by a universal joint (ball joint w
 link's spin about its own axis locked).
 """
 
-from .._model import CHASSIS
 from ._builder import TOE_LINK_DOC, TemplateSpec
+from .multilink_5 import link_corner
 
 LINKS = ("upper_front", "upper_rear", "lower", "trailing")
 
@@ -42,14 +42,7 @@ OPTIONAL = {
 
 
 def corner(b, side):
-    bodies = {link: b.body(link, f"{link}_outer") for link in LINKS}
-    knuckle = b.body("knuckle", "wheel_center")
-    for link, body in bodies.items():
-        axis = b.axis(f"{link}_inner", f"{link}_outer")
-        b.bushing(link, body, f"{link}_inner", axis, "universal", kin_axis=axis)
-        b.spherical(f"{link}_outer", knuckle, body, f"{link}_outer")
-    b.spring_and_stops(bodies["lower"], CHASSIS)
-    return knuckle  # the builder adds the toe link
+    return link_corner(b, LINKS, "lower")  # the builder adds the toe link
 
 
 SPEC = TemplateSpec(
