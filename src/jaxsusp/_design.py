@@ -76,14 +76,15 @@ VAR_KEYS = ("hardpoint", "axis", "rate", "curve", "bounds", "range", "split")
 
 def parse_variables(sec: Section, cfg: Section, model: Model) -> tuple:
     """``[[optimize.variable]]`` tables -> Variables, every entry checked."""
+    table = f"[[{sec.path.strip('[]') or 'optimize'}.variable]]"  # [optimize] or [fit]
     raw = sec.data.get("variable")
     if raw is None:
-        raise sec.error("variable", "missing: give one or more [[optimize.variable]] tables")
+        raise sec.error("variable", f"missing: give one or more {table} tables")
     if not isinstance(raw, list) or not raw or not all(isinstance(t, dict) for t in raw):
-        raise sec.error("variable", "expected one or more [[optimize.variable]] tables")
+        raise sec.error("variable", f"expected one or more {table} tables")
     out = []
     for n, data in enumerate(raw):
-        v = Section(data, f"[[optimize.variable]] #{n + 1}", sec.file)
+        v = Section(data, f"{table} #{n + 1}", sec.file)
         v.check_keys(VAR_KEYS)
         kinds = [k for k in ("hardpoint", "rate", "curve") if v.has(k)]
         if len(kinds) != 1:

@@ -256,12 +256,13 @@ def parse_bushing_limits(sec: Section, cfg: Section, model) -> tuple:
 
 def apply_boxes(sec: Section, variables: tuple) -> tuple:
     """``[[optimize.box]]``: packaging boxes intersected with the variables' bounds."""
+    table = f"[[{sec.path.strip('[]') or 'optimize'}.box]]"  # [optimize] or [fit]
     raw = sec.data.get("box", [])
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
-        raise sec.error("box", "expected [[optimize.box]] tables")
+        raise sec.error("box", f"expected {table} tables")
     out = list(variables)
     for n, data in enumerate(raw):
-        t = Section(data, f"[[optimize.box]] #{n + 1}", sec.file)
+        t = Section(data, f"{table} #{n + 1}", sec.file)
         t.check_keys(("hardpoint", "min", "max"), required=("hardpoint", "min", "max"))
         name = t.string("hardpoint")
         lo, hi = t.vector("min"), t.vector("max")

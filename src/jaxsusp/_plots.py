@@ -562,3 +562,41 @@ def layout_figure(model, title: str = ""):
     )
     fig.tight_layout()
     return fig
+
+
+def fit_figure(problem, kc, before, after, title: str = ""):
+    """Measured (dots) against the model before (dashed) and after the fit (solid), one panel
+    per channel, in the file's units; a channel with a fitted offset is drawn with it."""
+    plt = _plt()
+    n = len(problem.channels)
+    cols = min(4, n)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.7 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    for i, ((k, ch, _), y, b, a) in enumerate(zip(problem.channels, problem.y, before, after)):
+        ax = axes.ravel()[i]
+        t = kc.tests[k]
+        from ._fit import _in_factor
+
+        x = np.asarray(t.case.values) / _in_factor(t)
+        y = np.asarray(y)
+        for v, style, label in ((b, "--", "before"), (a, "-", "after")):
+            v = np.asarray(v)
+            if ch.offset:
+                v = v + np.mean(y - v)
+            ax.plot(x, v / ch.factor, style, color="C0" if label == "after" else "C1", label=label)
+        ax.plot(x, y / ch.factor, "k.", ms=4, label="measured")
+        side = f" {ch.side}" if ch.side else ""
+        ax.set_title(f"{t.name}: {ch.column}", fontsize=9)
+        ax.set_xlabel(f"{t.input_column} [{t.input_unit}]", fontsize=8)
+        off = " (offset fitted)" if ch.offset else ""
+        ax.set_ylabel(f"{ch.output}{side} [{ch.unit}]{off}", fontsize=7)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

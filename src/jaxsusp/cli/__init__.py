@@ -4,6 +4,7 @@
 sweep     run an axle's load cases: CSV, compliance matrices, plots (:mod:`.sweep`)
 optimize  move hardpoints and rates until targets are met (:mod:`.optimize`)
 doe       a design of experiments over the design variables (:mod:`.doe`)
+fit       rates and hardpoints fitted to measured K&C rig data (:mod:`.fit`)
 convert   other tools' data (Project Chrono) -> a jaxsusp config (:mod:`.convert`)
 paper     the paper's section IV with the five-link example (:mod:`.paper`)
 ========  ==========================================================================
@@ -22,6 +23,7 @@ COMMANDS = {
     "sweep": "run an axle's load cases: CSV, compliance matrices, plots",
     "optimize": "move hardpoints and rates until targets are met",
     "doe": "a design of experiments over the [optimize] design variables",
+    "fit": "fit rates and hardpoints to measured K&C rig data",
     "convert": "other tools' data (Project Chrono) -> a jaxsusp config",
     "paper": "the paper's section IV with the five-link example",
 }
@@ -65,5 +67,6 @@ def _script(name):
 sweep_script = _script("sweep")
 optimize_script = _script("optimize")
 doe_script = _script("doe")
+fit_script = _script("fit")
 convert_script = _script("convert")
 paper_script = _script("paper")

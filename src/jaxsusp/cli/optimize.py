@@ -285,11 +285,11 @@ def _holds_results(path: Path) -> bool:
     return path.is_dir() and any(path.iterdir())
 
 
-def _default_out(config, resume: bool) -> Path:
-    """``optimize/<name>``, or, when that holds an earlier run, ``optimize/<name>-2``, ``-3``,
+def _default_out(config, resume: bool, root: str = "optimize") -> Path:
+    """``<root>/<name>``, or, when that holds an earlier run, ``<root>/<name>-2``, ``-3``,
     ...: the first after the last that holds results (so that rerunning a command never
     overwrites nor refuses). With ``--resume``: the last that holds results."""
-    base = Path("optimize") / Path(config).stem
+    base = Path(root) / Path(config).stem
     series = [base] + [base.with_name(f"{base.name}-{k}") for k in range(2, 10_000)]
     last = max((i for i, p in enumerate(series) if _holds_results(p)), default=-1)
     if resume:

@@ -66,6 +66,7 @@ TOP_LEVEL = (
     "loadcase",
     "optimize",
     "doe",
+    "fit",
 )
 
 
