@@ -41,4 +41,5 @@ def test_undetermined_parameters_are_reported(tmp_path):
     c = dict((n, v) for v, n in combo)
     k_h = a.x[a.names.index("steering.hardy_disc_rate")]
     k_t = a.x[a.names.index("steering.torsion_bar_rate")]
-    print(c, k_h, k_t)
+    assert c["steering.hardy_disc_rate"] == 1.0
+    np.testing.assert_allclose(c["steering.torsion_bar_rate"], -k_t / k_h, rtol=1e-3)

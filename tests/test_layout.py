@@ -137,6 +137,7 @@ def test_every_api_name_resolves():
         ["-m", "jaxsusp", "sweep", "--help"],
         ["-m", "jaxsusp.sweep", "--help"],
         ["-m", "jaxsusp.optimize", "--help"],
+        ["-m", "jaxsusp.fit", "--help"],
     ],
 )
 def test_command_entry_points(argv):

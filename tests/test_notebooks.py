@@ -20,6 +20,7 @@ NAMES = (
     "02_kinematic_vs_elastic_axis",
     "03_hardpoint_sensitivity",
     "04_optimisation",
+    "05_fitting",
 )
 FILES = {
     "01_quickstart": [
@@ -45,7 +46,11 @@ FILES = {
         "before_after.png",
         "multilink_front_optimized.toml",
     ],
+    "05_fitting": ["fit.png", "correlation.png"],
 }
+# The fit notebook runs in a process of its own (tests/test_notebook_fit.py), beside this
+# module's on another worker: its compile is as long as the four others' together.
+TOGETHER = tuple(n for n in NAMES if n != "05_fitting")
 
 
 def test_every_notebook_is_tested():
@@ -71,7 +76,7 @@ def test_paired_and_stripped(name):
 def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("notebooks")
     r = subprocess.run(
-        [sys.executable, str(NB / "run.py"), "--smoke", "--out", str(out)],
+        [sys.executable, str(NB / "run.py"), "--smoke", "--out", str(out), *TOGETHER],
         capture_output=True,
         text=True,
         timeout=1800,
@@ -84,7 +89,7 @@ def smoke(tmp_path_factory):
 def test_notebooks_run_in_smoke_mode(smoke):
     r, out = smoke
     assert r.returncode == 0, r.stdout[-6000:] + "\n" + r.stderr[-6000:]
-    for name in NAMES:
+    for name in TOGETHER:
         assert f"=== {name}.ipynb ran in" in r.stdout
         for f in FILES[name]:
             assert (out / name / f).stat().st_size > 0, f"{name}: {f} not written"

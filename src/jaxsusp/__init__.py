@@ -52,7 +52,14 @@ _API = {
     "Problem": "._objective",
     "load_problem": "._objective",
     "Optimizer": "._optimize",
+    "FitProblem": "._fit",
+    "Fitter": "._fit",
+    "analyse_fit": "._fit",
+    "load_fit": "._fit",
+    "simulate_tests": "._fit",
+    "read_kc_data": "._kcdata",
     "kc_figure": "._plots",
+    "fit_figure": "._plots",
     "targets_figure": "._plots",
     "Sensitivity": "._sensitivity",
     "design_variables": "._sensitivity",
@@ -81,8 +88,14 @@ if TYPE_CHECKING:
     from ._equilibrium import EquilibriumError as EquilibriumError
     from ._equilibrium import State as State
     from ._equilibrium import solve as solve
+    from ._fit import FitProblem as FitProblem
+    from ._fit import Fitter as Fitter
+    from ._fit import analyse_fit as analyse_fit
+    from ._fit import load_fit as load_fit
+    from ._fit import simulate_tests as simulate_tests
     from ._inputs import Drivers as Drivers
     from ._inputs import Loads as Loads
+    from ._kcdata import read_kc_data as read_kc_data
     from ._loadcases import LoadCase as LoadCase
     from ._loadcases import default_loadcases as default_loadcases
     from ._loadcases import loadcase as loadcase
@@ -95,6 +108,7 @@ if TYPE_CHECKING:
     from ._outputs import OUTPUTS as OUTPUTS
     from ._outputs import SIDE_KEYS as SIDE_KEYS
     from ._plausibility import PlausibilityWarning as PlausibilityWarning
+    from ._plots import fit_figure as fit_figure
     from ._plots import kc_figure as kc_figure
     from ._plots import targets_figure as targets_figure
     from ._precision import Float64Error as Float64Error

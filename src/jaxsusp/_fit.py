@@ -271,7 +271,8 @@ class Fitter:
             "aux": aux,
             "initial": {"z": z, "aux": aux, "cost": 0.5 * float(np.sum(r**2))},
             "history": [],
-            "elapsed_s": time.perf_counter() - t0,
+            "start_s": time.perf_counter() - t0,  # the model at the start, compiling included
+            "elapsed_s": 0.0,  # the iterations (a step's compile kept apart, compile_s)
             "status": "running",
         }
         state["history"].append(self._row(state))
@@ -300,13 +301,20 @@ class Fitter:
             t0 = time.perf_counter()
             st = _init(self.solver, self.problem, z)
             self._solver_state = None
-            accepted = 0
+            # optimistix's first step evaluates the start point and accepts it: the
+            # iterations are the acceptances after that one.
+            accepted = 1
+            first = True
             while True:
                 z, st, aux, info = _step(self.solver, self.problem, z, st)
                 info = _np(info)
+                self._solver_state = (np.asarray(z), st)
+                if first:  # (its time is mostly compiling: kept apart)
+                    first = False
+                    state = {**state, "compile_s": time.perf_counter() - t0}
+                    t0 = time.perf_counter()
                 if int(info["accepted"]) > accepted:
                     accepted = int(info["accepted"])
-                    self._solver_state = (np.asarray(z), st)
                     # `z` is the last accepted point; its cost and values are in the state.
                     cost = 0.5 * float(np.sum(info["residual"] ** 2))
                     state = {
@@ -406,8 +414,7 @@ def analyse(problem: FitProblem, settings: FitSettings, state: dict, before_valu
     dof = m - problem.n_offsets - p
     # theta: the parameter's own unit (mm) or the log of a rate; dtheta/dz per variable.
     log = [v.log for v in d.variables]
-    dth = np.array([math.log(v.hi / v.lo) if v.log else (v.hi - v.lo) for v in d.variables], float)
-    Jt = J / dth  # d r / d theta
+    Jt = J / theta_scale(d)  # d r / d theta
     # Insensitive: moving the parameter across its whole bound range changes the weighted
     # residuals by less than `tol` (in units of sigma, 2-norm).
     span = np.linalg.norm(J, axis=0)
@@ -544,6 +551,8 @@ __all__ = [
     "Fitter",
     "Analysis",
     "analyse",
+    "analyse_fit",
+    "simulate_tests",
     "load_fit",
     "parse_fit_settings",
 ]
@@ -585,3 +594,59 @@ def _in_factor(t) -> float:
     from ._kcdata import INPUT_QUANTITY, UNITS
 
     return UNITS[INPUT_QUANTITY[t.case.type]][t.input_unit]
+
+
+def theta_scale(design) -> np.ndarray:
+    """d theta / d z per variable: theta is a hardpoint in mm or the log of a rate, z the
+    solver's [0, 1] coordinate (``J_theta = J_z / theta_scale``)."""
+    return np.asarray(
+        [math.log(v.hi / v.lo) if v.log else (v.hi - v.lo) for v in design.variables]
+    )
+
+
+def test_rows(problem: FitProblem) -> dict:
+    """``{test name: indices of its rows in the residual vector}``."""
+    out: dict = {}
+    i = 0
+    for k, _, n in problem.channels:
+        out.setdefault(problem.cases[k].name, []).extend(range(i, i + n))
+        i += n
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def theta_errors(
+    problem: FitProblem, J, rows=None, tol: float = 1e-6, others_known: bool = False
+) -> np.ndarray:
+    """Standard errors (the stated sigmas taken as exact) of each parameter in its own unit
+    (mm) or, for a rate, of its log, from the Jacobian rows `rows` (default: every data
+    row): what those tests alone determine with every other parameter fitted too; ``inf``
+    where they do not (no sensitivity, or a share in a direction whose relative singular
+    value is below `tol`). With `others_known`: each parameter alone, the others held at
+    their values (``1 / |column|``: how sensitive the tests are to it)."""
+    d = problem.design
+    J = np.asarray(J)[: problem.n_data]
+    if rows is not None:
+        J = J[np.asarray(rows)]
+    Jt = J / theta_scale(d)
+    if others_known:
+        with np.errstate(divide="ignore"):
+            col = np.linalg.norm(Jt, axis=0)
+            return np.where(np.linalg.norm(J, axis=0) >= tol, 1.0 / col, np.inf)
+    se = np.full(problem.n, np.inf)
+    keep = np.flatnonzero(np.linalg.norm(J, axis=0) >= tol)
+    if keep.size == 0:
+        return se
+    norms = np.linalg.norm(Jt[:, keep], axis=0)
+    _, sv, Vt = np.linalg.svd(Jt[:, keep] / norms, full_matrices=False)
+    good = sv / sv[0] >= tol
+    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
+    cov = (Vt.T * inv) @ Vt / np.outer(norms, norms)
+    bad = np.zeros(keep.size, bool)
+    for j in np.flatnonzero(~good):
+        bad |= np.abs(Vt[j]) / np.max(np.abs(Vt[j])) >= 0.05
+    se[keep] = np.where(bad, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
+    return se
+
+
+analyse_fit = analyse
+simulate_tests = simulate

@@ -325,4 +325,6 @@ def input_label(test: Test) -> str:
     return f"{INPUTS[test.case.type][0]}"
 
 
-__all__ = ["KCData", "Test", "Channel", "read_mapping", "read_csv", "UNITS"]
+__all__ = ["KCData", "Test", "Channel", "read_mapping", "read_kc_data", "read_csv", "UNITS"]
+
+read_kc_data = read_mapping

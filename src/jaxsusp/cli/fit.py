@@ -282,7 +282,8 @@ def write_outputs(args, out: Path, fitter, kc, state, analysis, before, plots: b
         f"# Fit of {args.config} to {args.data}",
         "",
         f"Status: {state['status']}. {state['iteration']} iterations, "
-        f"{per_iter:.1f} s per iteration (after the first compile), {len(problem.cases)} tests, "
+        f"{per_iter:.2f} s per iteration (compiling the step took "
+        f"{state.get('compile_s', float('nan')):.0f} s more), {len(problem.cases)} tests, "
         f"{problem.n_data} measured points, {problem.n} parameters, {problem.n_offsets} fitted "
         f"channel offsets; chi² {state['initial']['cost'] * 2:.6g} -> {a.chi2:.6g}, "
         f"{a.dof} degrees of freedom, chi²/dof = {a.chi2 / max(a.dof, 1):.4g}. Loss: "
@@ -404,7 +405,10 @@ def main(argv=None) -> int:
         print(f"initial chi² {2 * state['cost']:.6g} ({time.perf_counter() - t0:.0f} s)")
         save_checkpoint(state, ckpt, digest)
     bar = Bar("fit")
-    bar.stage("compiling a Levenberg-Marquardt step (the sweeps' forward derivatives)")
+    bar.stage(
+        "compiling a Levenberg-Marquardt step (the sweeps' forward derivatives)",
+        n=settings.iterations,
+    )
 
     def progress(st):
         bar.draw(st["iteration"], settings.iterations, f"chi² {2 * st['cost']:.6g}")
