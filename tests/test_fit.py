@@ -253,3 +253,47 @@ def test_fit_command_writes_its_files_and_resumes(fit_setup, tmp_path, capsys):
     assert (out / "fit.png").stat().st_size > 10_000
     # The input and an occupied --out are never overwritten.
     assert main([str(CONFIG), str(DATA), "--out", str(out)]) == 2
+
+
+def test_robust_losses_rescale_residuals():
+    """The rescaled residuals' squares sum to rho((r/c)^2) c^2, and they are smooth at 0."""
+    import jax
+
+    from jaxsusp._fit import _robust
+
+    jax.config.update("jax_enable_x64", True)
+    r = jnp.array([-30.0, -3.0, -0.5, 0.0, 1e-9, 0.7, 4.0, 50.0])
+    c = 3.0
+    s = (r / c) ** 2
+    # 2 (sqrt(1 + s) - 1), written without cancellation at small s
+    rho = {"soft_l1": 2.0 * s / (jnp.sqrt(1.0 + s) + 1.0), "cauchy": jnp.log1p(s)}
+    for loss, want in rho.items():
+        got = _robust(r, loss, c) ** 2
+        np.testing.assert_allclose(got, want * c**2, rtol=1e-12, atol=1e-300)
+        g = jax.vmap(jax.grad(lambda x, loss=loss: _robust(x, loss, c)))(r)
+        assert np.all(np.isfinite(g)) and abs(float(g[3]) - 1.0) < 1e-12
+        # Large residuals count less than in a plain least-squares fit.
+        assert float(got[-1]) < 0.2 * float(r[-1] ** 2)
+    np.testing.assert_array_equal(_robust(r, "linear", c), r)
+
+
+@pytest.mark.slow
+def test_interrupted_fit_keeps_the_last_accepted_step(fit_setup):
+    from jaxsusp._fit import Fitter
+
+    design, kc, problem, settings, clean = fit_setup
+    f = Fitter(problem, settings)
+    seen = []
+
+    def stop_after_two(state):
+        seen.append(state["iteration"])
+        if state["iteration"] == 2:
+            raise KeyboardInterrupt
+
+    st = f.run(f.start(), callback=stop_after_two)
+    assert st["status"] == "interrupted" and st["iteration"] == 2 and seen == [1, 2]
+    # Going on from there (a resume) converges to the same fit as an uninterrupted run.
+    st2 = f.run({**st, "status": "running"})
+    assert st2["status"] == "converged"
+    st3 = f.run(f.start())
+    np.testing.assert_allclose(st2["z"], st3["z"], rtol=0, atol=1e-7)

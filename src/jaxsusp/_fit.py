@@ -264,6 +264,8 @@ class Fitter:
         z = self.z0() if z is None else np.asarray(z, float)
         t0 = time.perf_counter()
         r, aux = _np(_evaluate(self.problem, jnp.asarray(z)))
+        if bool(aux["ok"]):
+            self.check_finite(aux["values"])
         state = {
             "iteration": 0,
             "z": z,
@@ -277,6 +279,21 @@ class Fitter:
         }
         state["history"].append(self._row(state))
         return state
+
+    def check_finite(self, values):
+        """A :class:`ConfigError` naming the test, the column and the step where the model's
+        value of a channel is not a number (an output this axle does not define there)."""
+        p = self.problem
+        for (k, ch, _), v in zip(p.channels, values):
+            bad = np.flatnonzero(~np.isfinite(np.asarray(v)))
+            if bad.size:
+                raise ConfigError(
+                    f"test {p.cases[k].name!r}, column {ch.column!r}: the model's "
+                    f"{ch.output} is not a number at step {bad[0] + 1} of {v.size} (an output "
+                    "this axle does not define there, e.g. anti-dive of a rear axle, a swing "
+                    "arm at infinity or the motion ratio of a missing element); measure "
+                    "another output"
+                )
 
     def _row(self, state) -> dict:
         d = self.problem.design
@@ -327,10 +344,10 @@ class Fitter:
                     }
                     t0 = time.perf_counter()
                     state["history"] = state["history"] + [self._row(state)]
-                    if callback is not None:
-                        callback(state)
                     if checkpoint is not None:
                         checkpoint(state)
+                    if callback is not None:
+                        callback(state)
                 if bool(info["done"]):
                     ok = bool(info["ok"])
                     state = {**state, "status": "converged" if ok else "solver stopped"}
@@ -387,6 +404,28 @@ class Analysis:
     rms: list  # per channel: (rms before, rms after) in jaxsusp units
 
 
+SHARE = 1e-3  # a share in an undetermined direction that makes a parameter undetermined
+
+
+def _directions(Jk, tol: float):
+    """The SVD of the column-normalised Jacobian `Jk` (sensitive parameters only, theta
+    units): relative singular values (zeros for the directions missing when there are fewer
+    rows than columns), the right singular vectors (rows), which are determined (relative
+    singular value >= `tol`), the pseudo-inverse of ``Jk^T Jk`` over those, the column norms,
+    and which parameters have a share >= :data:`SHARE` in an undetermined direction."""
+    norms = np.linalg.norm(Jk, axis=0)
+    _, sv, Vt = np.linalg.svd(Jk / norms, full_matrices=True)
+    sv = np.concatenate([sv, np.zeros(Jk.shape[1] - sv.size)])
+    rel = sv / sv[0]
+    good = rel >= tol
+    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
+    cov = (Vt.T * inv) @ Vt / np.outer(norms, norms)
+    flagged = np.zeros(Jk.shape[1], bool)
+    for j in np.flatnonzero(~good):
+        flagged |= np.abs(Vt[j]) / np.max(np.abs(Vt[j])) >= SHARE
+    return rel, Vt, good, cov, norms, flagged
+
+
 def _rms(model, measured, offset: bool) -> float:
     e = np.asarray(model) - np.asarray(measured)
     if offset:
@@ -424,16 +463,10 @@ def analyse(problem: FitProblem, settings: FitSettings, state: dict, before_valu
     undetermined = []
     cov = np.full((p, p), np.nan)
     rel = np.zeros(0)
-    s2 = 1.0 if settings.absolute_sigma or dof <= 0 else chi2 / dof
+    s2 = 1.0 if settings.absolute_sigma else chi2 / dof
     if keep.size:
-        Jk = Jt[:, keep]
-        norms = np.linalg.norm(Jk, axis=0)
-        U, sv, Vt = np.linalg.svd(Jk / norms, full_matrices=False)
-        rel = sv / sv[0]
-        good = rel >= settings.undetermined_tol
-        inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-        ck = (Vt.T * inv) @ Vt / np.outer(norms, norms) * s2
-        cov[np.ix_(keep, keep)] = ck
+        rel, Vt, good, ck, norms, flagged = _directions(Jt[:, keep], settings.undetermined_tol)
+        cov[np.ix_(keep, keep)] = ck * s2
         names = [d.variables[i].name for i in keep]
         for j in np.flatnonzero(~good):
             # Who takes part: the normalised direction (a column's share of the null space);
@@ -441,11 +474,11 @@ def analyse(problem: FitProblem, settings: FitSettings, state: dict, before_valu
             share = np.abs(Vt[j]) / np.max(np.abs(Vt[j]))
             v = Vt[j] / norms
             v = v / v[np.argmax(np.abs(v))]
-            combo = [(float(v[k]), names[k]) for k in np.flatnonzero(share >= 0.05)]
+            combo = [(float(v[k]), names[k]) for k in np.flatnonzero(share >= SHARE)]
             combo.sort(key=lambda t: -abs(t[0]))
             undetermined.append((float(rel[j]), combo))
-            for k in np.flatnonzero(share >= 0.05):
-                status[int(keep[k])] = "undetermined"
+        for k in np.flatnonzero(flagged):
+            status[int(keep[k])] = "undetermined"
     se_th = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     for i, s in enumerate(status):
         if s != "determined":
@@ -459,6 +492,9 @@ def analyse(problem: FitProblem, settings: FitSettings, state: dict, before_valu
         se = np.where(log, x * se_th, se_th)
         sd = np.sqrt(np.diag(cov))
         corr = cov / np.outer(sd, sd)
+    out_ = [i for i, st in enumerate(status) if st in ("not sensitive", "undetermined")]
+    corr[out_, :] = np.nan
+    corr[:, out_] = np.nan
     for i, v in enumerate(d.variables):
         if status[i] != "determined":
             continue
@@ -521,6 +557,22 @@ def load_fit(config, data, settings_override=None):
                 raise ConfigError(f"{kc.file}: [[test]] '{t.name}': {why}")
     design = Design(cfg, model, variables)
     problem = FitProblem(design, kc, settings)
+    dof = problem.n_data - problem.n - problem.n_offsets
+    if dof < 1:
+        raise ConfigError(
+            f"{kc.file}: {problem.n_data} measured points for {problem.n} parameters and "
+            f"{problem.n_offsets} channel offsets leave {dof} degrees of freedom; measure more "
+            f"points or fit fewer parameters ([fit] in {cfg.file})"
+        )
+    if settings.absolute_sigma:
+        for t in kc.tests:
+            for ch in t.channels:
+                if ch.sigma is None:
+                    raise ConfigError(
+                        f"{cfg.file}: [fit] absolute_sigma = true takes the sigmas as exact, "
+                        f"but {kc.file} gives none for test {t.name!r} column {ch.column!r} "
+                        "(weighted by 1 % of its range); give every channel's sigma"
+                    )
     return cfg, design, kc, problem, settings
 
 
@@ -599,9 +651,7 @@ def _in_factor(t) -> float:
 def theta_scale(design) -> np.ndarray:
     """d theta / d z per variable: theta is a hardpoint in mm or the log of a rate, z the
     solver's [0, 1] coordinate (``J_theta = J_z / theta_scale``)."""
-    return np.asarray(
-        [math.log(v.hi / v.lo) if v.log else (v.hi - v.lo) for v in design.variables]
-    )
+    return np.asarray([math.log(v.hi / v.lo) if v.log else (v.hi - v.lo) for v in design.variables])
 
 
 def test_rows(problem: FitProblem) -> dict:
@@ -636,14 +686,7 @@ def theta_errors(
     keep = np.flatnonzero(np.linalg.norm(J, axis=0) >= tol)
     if keep.size == 0:
         return se
-    norms = np.linalg.norm(Jt[:, keep], axis=0)
-    _, sv, Vt = np.linalg.svd(Jt[:, keep] / norms, full_matrices=False)
-    good = sv / sv[0] >= tol
-    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    cov = (Vt.T * inv) @ Vt / np.outer(norms, norms)
-    bad = np.zeros(keep.size, bool)
-    for j in np.flatnonzero(~good):
-        bad |= np.abs(Vt[j]) / np.max(np.abs(Vt[j])) >= 0.05
+    _, _, _, cov, _, bad = _directions(Jt[:, keep], tol)
     se[keep] = np.where(bad, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
     return se
 

@@ -187,7 +187,8 @@ def read_mapping(path, steered: bool | None = None, *, read_files: bool = True) 
     raw = cfg.data.get("test")
     if not isinstance(raw, list) or not raw or not all(isinstance(t, dict) for t in raw):
         raise cfg.error("test", "expected one or more [[test]] tables")
-    tests, names = [], set()
+    tests: list[Test] = []
+    names: set = set()
     for i, data in enumerate(raw):
         sec = Section(data, f"[[test]] #{i + 1}", cfg.file)
         sec.check_keys(TEST_KEYS, required=("name", "file", "type", "input", "channel"))
@@ -233,6 +234,8 @@ def read_mapping(path, steered: bool | None = None, *, read_files: bool = True) 
             sim = (a * in_factor, b * in_factor, steps)
         file = sec.string("file")
         fpath = (Path(cfg.file).parent / file).resolve()
+        if any(fpath == Path(t.path) for t in tests):
+            raise sec.error("file", f"{file!r} is the file of another test (one file per test)")
         table = None
         if read_files:
             table = read_csv(fpath, cols, where=f"{cfg.file}: [[test]] '{name}'")
@@ -290,6 +293,9 @@ def read_csv(path, columns, where: str = "") -> dict:
         raise ConfigError(f"{file}: no header row")
     rows = list(csv.reader(io.StringIO("\n".join(ln for _, ln in lines))))
     header = [h.strip() for h in rows[0]]
+    for h in header:
+        if header.count(h) > 1 and h in columns:
+            raise ConfigError(f"{file}: the header names column {h!r} {header.count(h)} times")
     out = {}
     for c in columns:
         if c not in header:

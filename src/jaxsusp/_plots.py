@@ -598,5 +598,5 @@ def fit_figure(problem, kc, before, after, title: str = ""):
             ax.legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97 if title else 1.0))
     return fig

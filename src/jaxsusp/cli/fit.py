@@ -111,6 +111,13 @@ def _simulate(args) -> int:
         return error(msg)
     mapping = Path(kc.file)
     targets = [args.out / mapping.name] + [args.out / t.file for t in kc.tests]
+    root = args.out.resolve()
+    for t in kc.tests:
+        if not (args.out / t.file).resolve().is_relative_to(root):
+            return error(
+                f"{kc.file}: [[test]] '{t.name}' file {t.file!r} lies outside --out "
+                f"{args.out}; --simulate writes only inside it"
+            )
     clash = [str(p) for p in targets if p.exists()]
     if clash:
         return error(f"{clash[0]} exists; --simulate writes only new files (choose another --out)")
@@ -282,8 +289,13 @@ def write_outputs(args, out: Path, fitter, kc, state, analysis, before, plots: b
         f"# Fit of {args.config} to {args.data}",
         "",
         f"Status: {state['status']}. {state['iteration']} iterations, "
-        f"{per_iter:.2f} s per iteration (compiling the step took "
-        f"{state.get('compile_s', float('nan')):.0f} s more), {len(problem.cases)} tests, "
+        f"{per_iter:.2f} s per iteration"
+        + (
+            f" (compiling the step took {state['compile_s']:.0f} s more)"
+            if "compile_s" in state
+            else ""
+        )
+        + f", {len(problem.cases)} tests, "
         f"{problem.n_data} measured points, {problem.n} parameters, {problem.n_offsets} fitted "
         f"channel offsets; chi² {state['initial']['cost'] * 2:.6g} -> {a.chi2:.6g}, "
         f"{a.dof} degrees of freedom, chi²/dof = {a.chi2 / max(a.dof, 1):.4g}. Loss: "
@@ -359,6 +371,11 @@ def main(argv=None) -> int:
         cfg, design, kc, problem, settings = load_fit(args.config, args.data, override)
     except jaxsusp.ConfigError as exc:
         return error(f"{exc}")
+    if args.resume and (out_ := args.out) is not None and (out_ / "checkpoint.pkl").is_file():
+        try:  # before the minutes of compiling
+            load_checkpoint(out_ / "checkpoint.pkl", _digest(args.config, kc))
+        except (ValueError, OSError, EOFError) as exc:
+            return error(f"{out_ / 'checkpoint.pkl'}: {exc}")
     from jaxsusp.cli.optimize import _default_out
 
     out = args.out if args.out is not None else _default_out(args.config, args.resume, "fit")
@@ -372,7 +389,7 @@ def main(argv=None) -> int:
     if not args.resume and out.is_dir() and any(out.iterdir()):
         return error(f"{out} already holds results; pass --resume, or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
-    digest = sha256(args.config) + ":" + ":".join(sha256(p) for p in _data_files(kc))
+    digest = _digest(args.config, kc)
     fitter = Fitter(problem, settings)
     print(
         f"{args.config}: {problem.n} parameters, {len(kc.tests)} tests "
@@ -387,6 +404,8 @@ def main(argv=None) -> int:
         except KeyboardInterrupt:
             print("\ninterrupted before the first iteration; nothing written", file=sys.stderr)
             return INTERRUPTED
+        except jaxsusp.ConfigError as exc:
+            return error(f"{kc.file}: {exc}")
     if not bool(initial["aux"]["ok"]):
         return error(
             f"{args.config}: the initial design does not assemble in every step of the tests "
@@ -398,8 +417,12 @@ def main(argv=None) -> int:
             state = load_checkpoint(ckpt, digest)
         except (ValueError, OSError, EOFError) as exc:
             return error(f"{ckpt}: {exc}")
-        state = {**state, "status": "running", "initial": initial["initial"]}
-        print(f"resuming at iteration {state['iteration']} (cost {state['cost']:.6g})")
+        if state["status"] == "converged":
+            print(f"the run in {out} has converged; writing its results again")
+        else:
+            state = {**state, "status": "running"}
+            print(f"resuming at iteration {state['iteration']} (chi² {2 * state['cost']:.6g})")
+        state = {**state, "initial": initial["initial"]}
     else:
         state = initial
         print(f"initial chi² {2 * state['cost']:.6g} ({time.perf_counter() - t0:.0f} s)")
@@ -417,10 +440,16 @@ def main(argv=None) -> int:
         save_checkpoint(st, ckpt, digest)
         _write_rows(out / "history.csv", st["history"])
 
-    state = fitter.run(state, callback=progress, checkpoint=checkpoint)  # (Ctrl-C: stops)
+    if state["status"] == "running":
+        state = fitter.run(state, callback=progress, checkpoint=checkpoint)  # (Ctrl-C: stops)
+        save_checkpoint(state, ckpt, digest)  # with the final status
     bar.close()
     with ticking("the Jacobian at the fit (covariance and identifiability)"):
-        done = in_worker(lambda: fitter.finish(state))
+        if state["status"] == "interrupted":
+            # The interrupt is handled: finish in this thread (a second Ctrl-C stops at once).
+            done = fitter.finish(state)
+        else:
+            done = in_worker(lambda: fitter.finish(state))
     analysis = analyse(problem, settings, done, before)
     status = write_outputs(args, out, fitter, kc, done, analysis, before, plots=not args.no_plots)
     print(f"wrote {out}/")
@@ -435,8 +464,9 @@ def main(argv=None) -> int:
     return OK if status == "converged" else NOT_MET
 
 
-def _data_files(kc) -> list:
-    return [kc.file] + [t.path for t in kc.tests]
+def _digest(config, kc) -> str:
+    """What a checkpoint belongs to: the config's and every data file's bytes."""
+    return ":".join(sha256(p) for p in [config, kc.file] + [t.path for t in kc.tests])
 
 
 if __name__ == "__main__":
