@@ -17,7 +17,7 @@
 # # 05 · Fitting the axle to K&C rig data
 #
 # A model is trusted for design once it reproduces the car's K&C measurements. Here the
-# "measured car" is the five-link front axle with six rates changed by 20–60 % and three
+# "measured car" is the five-link front axle with six rates changed by 24–50 % and three
 # hardpoints moved by 1.5–3 mm (`data/knc/make_multilink_front.py`); its five rig tests
 # (bounce, roll, lateral and longitudinal compliance, aligning torque) were simulated and
 # written as the rig's CSV files with realistic noise. The fit starts from the drawing

@@ -1,7 +1,7 @@
 """Make the synthetic K&C data set in data/knc/multilink_front/ (run from the repository root).
 
 The "measured car" is configs/multilink_front.toml with the changes in CHANGES (rates by
-20-60 %, hardpoints by 1.5-3 mm), written as true_config.toml; its tests (knc.toml, each at its
+24-50 %, hardpoints by 1.5-3 mm), written as true_config.toml; its tests (knc.toml, each at its
 `simulate` steps) are run with jaxsusp and written as the rig's CSV files with Gaussian noise
 of each channel's sigma (seed 0). `python -m jaxsusp.fit configs/multilink_front.toml
 data/knc/multilink_front` should recover CHANGES within the reported intervals.
@@ -78,5 +78,7 @@ def main(argv) -> int:
 
 
 if __name__ == "__main__":
-    jaxsusp_float64 = __import__("jax").config.update("jax_enable_x64", True)
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # jaxsusp computes in float64
     sys.exit(main(sys.argv[1:]))
