@@ -401,3 +401,29 @@ def test_pivot_bushing_config_errors(tmp_path):
     bad.write_text(text.replace("[hardpoints]\n", "[hardpoints]\n" + pivot))
     with pytest.raises(jaxsusp.ConfigError, match=r"\[bushings.lca_front\].*one bushing"):
         jaxsusp.load(bad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SWEPT)
+def test_views_render(sweeps, name):
+    """The 3D views of every swept Chrono axle at its design step and at full bump, from the
+    sweep's own poses and values; the drawn wheel centres are the sweep's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from jaxsusp._view import step_poses, step_values
+
+    model = load(name)
+    res = sweeps[name]
+    for k in (DESIGN, CASE.n - 1):
+        v = step_values(res.values, k)
+        g = jaxsusp.axle_geometry(model, values=v, poses=step_poses(res.states.poses, k))
+        for side in ("left", "right"):
+            want = [float(v[side][f"wheel_center_{a}_mm"]) for a in "xyz"]
+            np.testing.assert_allclose(g["wheels"][side]["center"], want, atol=1e-9)
+        assert ("adams" in g["axes"]["left"]) == model.steered
+        fig = jaxsusp.view_figure(model, g=g)
+        assert len(fig.axes) == 4
+        plt.close(fig)

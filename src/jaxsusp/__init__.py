@@ -60,6 +60,9 @@ _API = {
     "read_kc_data": "._kcdata",
     "kc_figure": "._plots",
     "fit_figure": "._plots",
+    "view_figure": "._view",
+    "axle_geometry": "._view",
+    "animate_views": "._view",
     "targets_figure": "._plots",
     "Sensitivity": "._sensitivity",
     "design_variables": "._sensitivity",
@@ -116,6 +119,9 @@ if TYPE_CHECKING:
     from ._sensitivity import design_variables as design_variables
     from ._sensitivity import sensitivity as sensitivity
     from ._sensitivity import sensitivity_fd as sensitivity_fd
+    from ._view import animate_views as animate_views
+    from ._view import axle_geometry as axle_geometry
+    from ._view import view_figure as view_figure
     from .templates import TEMPLATES as TEMPLATES
     from .templates import load as load
     from .templates import load_loadcases as load_loadcases

@@ -5,6 +5,7 @@ sweep     run an axle's load cases: CSV, compliance matrices, plots (:mod:`.swee
 optimize  move hardpoints and rates until targets are met (:mod:`.optimize`)
 doe       a design of experiments over the design variables (:mod:`.doe`)
 fit       rates and hardpoints fitted to measured K&C rig data (:mod:`.fit`)
+view      the axle in 3D with both steering axes, or animated over a load case (:mod:`.view`)
 convert   other tools' data (Project Chrono) -> a jaxsusp config (:mod:`.convert`)
 paper     the paper's section IV with the five-link example (:mod:`.paper`)
 ========  ==========================================================================
@@ -24,6 +25,7 @@ COMMANDS = {
     "optimize": "move hardpoints and rates until targets are met",
     "doe": "a design of experiments over the [optimize] design variables",
     "fit": "fit rates and hardpoints to measured K&C rig data",
+    "view": "the axle in front, side, top and 3D view with both steering axes; animations",
     "convert": "other tools' data (Project Chrono) -> a jaxsusp config",
     "paper": "the paper's section IV with the five-link example",
 }
@@ -68,5 +70,6 @@ sweep_script = _script("sweep")
 optimize_script = _script("optimize")
 doe_script = _script("doe")
 fit_script = _script("fit")
+view_script = _script("view")
 convert_script = _script("convert")
 paper_script = _script("paper")

@@ -12,7 +12,9 @@ For every load case (the config's ``[[loadcase]]`` tables, or the standard suite
 - ``NAME_compliance.npy``: the compliance matrices, shape (steps, 18, 18), SI;
 - ``NAME.png``: the values against the swept input, left and right overlaid (and
   ``NAME_eq10_15.png``);
-- ``NAME.json``: what was run (config digest, load case), so ``--resume`` skips cases already done.
+- ``NAME.json``: what was run (config digest, load case), so ``--resume`` skips cases already done;
+- ``axle.png``: the axle in front, side, top and isometric view with both steering axes and
+  the toe neutral points (:mod:`jaxsusp.cli.view`), at the first case's step nearest its base.
 
 Prints the left wheel's main values per step. Exit code 2 with a one-line message for a bad
 config, an unknown load case or an axle that does not assemble.
@@ -149,9 +151,10 @@ def case_record(case, digest: str) -> dict:
     }
 
 
-def solve_case(model, case, progress=None):
+def solve_case(model, case, progress=None, poses=None):
     """Solve one load case (and its eq. 10/15 check): (values, eq, C). `progress(done,
-    total)` is called after each piece of steps."""
+    total)` is called after each piece of steps; the bodies' poses of every step are
+    appended to the list `poses` when one is given."""
     import jaxsusp
     from jaxsusp._continuation import run
     from jaxsusp._eq10_15 import VALIDATED
@@ -161,7 +164,23 @@ def solve_case(model, case, progress=None):
     eq = None
     if case.type in VALIDATED and case.side in ("left", "right"):
         eq = jaxsusp.eq10_15(model, case, res)
+    if poses is not None:
+        poses.append(res.states.poses)
     return values, eq, np.asarray(res.C)
+
+
+def write_axle_view(path: Path, model, case, values, poses, config):
+    """The axle's front, side, top and isometric view (:func:`jaxsusp.view_figure`) at the
+    step of `case` nearest its base (input 0), from the sweep's own poses and values."""
+    from jaxsusp._files import save_figure
+    from jaxsusp._plots import _plt
+    from jaxsusp._view import step_poses, step_values, view_figure
+
+    k = int(np.argmin(np.abs(np.asarray(case.values))))
+    title = f"{Path(config).name}: {case.name}, {case.input_label} = {case.values[k]:g}"
+    fig = view_figure(model, values=step_values(values, k), poses=step_poses(poses, k), title=title)
+    save_figure(fig, path, dpi=80)
+    _plt().close(fig)
 
 
 def case_files(out: Path, name: str) -> list:
@@ -302,8 +321,11 @@ def main(argv=None) -> int:
             def progress(k, n, case=case, done=done):
                 bar.draw(done + k, total, case.name)
 
-            values, eq, C = solve_case(model, case, progress)
+            poses: list = []
+            values, eq, C = solve_case(model, case, progress, poses)
             bar.draw(done + case.n, total, f"{case.name}: writing its files")
+            if not args.no_plots and not (out / "axle.png").exists():
+                write_axle_view(out / "axle.png", model, case, values, poses[0], args.config)
             with writing:
                 write_case(
                     out,
