@@ -31,7 +31,7 @@ def main():
     )
     fig.savefig(HERE / "multilink_front.png", dpi=80)
     plt.close(fig)
-    case = jaxsusp.loadcase("parallel_travel", "parallel_travel", -60.0, 60.0, 5)
+    case = jaxsusp.loadcase("parallel_travel", "parallel_travel", -50.0, 50.0, 5)
     res = jaxsusp.run(model, case)
     k = case.n - 1
     fig = jaxsusp.view_figure(
