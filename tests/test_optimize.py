@@ -338,6 +338,9 @@ def test_cli_ctrl_c_writes_the_best_design_and_resume_finishes(
     assert "objective" in rows[0] and "worst_violation" in rows[0] and "grad_norm" in rows[0]
     summary = (out / "summary.md").read_text()
     assert "| target |" in summary and "met after" in summary
+    # The initial and the best design overlaid, beside the target plots.
+    for name in ("targets.png", "axle.png"):
+        assert (out / name).stat().st_size > 10_000, name
     # The written design loads, and equals the optimiser's model at the best iterate.
     m = jaxsusp.load(out / "dw_opt_optimized.toml")
     design = setup[0]

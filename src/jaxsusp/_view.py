@@ -87,7 +87,9 @@ def geometry(model, state=None, values=None, poses=None) -> dict:
     """Everything :func:`view_figure` draws, at `state` (default: design), as numpy arrays in
     mm (global Adams frame). `values`: :func:`jaxsusp.characteristics` at `state` (computed
     when not given; it gives the loaded radius and the steering axes). `poses`: the bodies'
-    poses in place of a state (a step of a sweep, with that step's `values`).
+    poses in place of a state (a step of a sweep, with that step's `values`). ``values =
+    False``: the design position without solving, no steering axes (the loaded radius at
+    design), e.g. to compare two designs' layouts.
 
     Keys: ``points`` (hardpoint key -> position, each on the body it moves with),
     ``bodies`` (per moving body: its reference point and the points it carries), ``lines``
@@ -101,7 +103,12 @@ def geometry(model, state=None, values=None, poses=None) -> dict:
     from ._characteristics import characteristics, contact_point
     from ._model import bushing_frame, extended
 
-    if values is None:
+    layout_only = values is False
+    if layout_only:
+        if state is not None or poses is not None:
+            raise ValueError("geometry: values=False draws the design position only")
+        values = {"left": {}, "right": {}}
+    elif values is None:
         from ._equilibrium import solve
 
         if poses is not None:
@@ -142,7 +149,7 @@ def geometry(model, state=None, values=None, poses=None) -> dict:
         wc = _world(model, poses, w.carrier, w.center_key)
         s = _np(poses.R[w.carrier]) @ _np(w.spin_axis_design())
         v = values[w.side]
-        R = float(v["loaded_radius_mm"])
+        R = 1e3 * float(w.loaded_radius) if layout_only else float(v["loaded_radius_mm"])
         cp = _np(contact_point(jnp.asarray(wc), jnp.asarray(s), jnp.asarray(R)))
         down = np.array([0.0, 0.0, -1.0])
         u = down - (down @ s) * s
@@ -171,6 +178,9 @@ def geometry(model, state=None, values=None, poses=None) -> dict:
                 below, w.side, v["r_k_mm"], v["n_k_mm"], v["kpi_k_deg"], v["caster_k_deg"]
             )
         inboard = 1.0 if w.side == "left" else -1.0
+        if layout_only:
+            axes[w.side] = a
+            continue
         a["neutral"] = below + np.array([-float(v["n_e_mm"]), inboard * float(v["r_e_mm"]), 0.0])
         axes[w.side] = a
         del i
@@ -241,9 +251,10 @@ def _draw(ax, g: dict, a: int, b: int, *, threed: bool = False, label: bool = Tr
             p1 = p0 + e * AXIS_ABOVE / e[2]
             ax.plot(*P(p0, p1), ls, color=c, lw=1.8, label=name if first else None)
             ax.plot(*P(p0), "o", color=c, ms=4)
-        ne = g["axes"][side]["neutral"]
-        name, c = ELASTIC_STYLE
-        ax.plot(*P(ne), "*", color=c, ms=11, label=name if first else None)
+        if "neutral" in g["axes"][side]:
+            name, c = ELASTIC_STYLE
+            ne = g["axes"][side]["neutral"]
+            ax.plot(*P(ne), "*", color=c, ms=11, label=name if first else None)
 
 
 def _dimension(ax, p, q, a: int, b: int, text: str, offset: float, colour: str):
@@ -318,15 +329,16 @@ def view_figure(
             fontsize=7,
             ha="center",
         )
-    ne = g["axes"]["left"]["neutral"]
-    axes["top"].annotate(
-        f"r_e {v['r_e_mm']:.1f} mm, n_e {v['n_e_mm']:.1f} mm",
-        xy=(ne[1], ne[0]),
-        xytext=(ne[1] + 60, ne[0] - 120),
-        fontsize=7,
-        color="C2",
-        arrowprops={"arrowstyle": "-", "color": "C2", "lw": 0.6},
-    )
+    ne = g["axes"]["left"].get("neutral")
+    if ne is not None:
+        axes["top"].annotate(
+            f"r_e {v['r_e_mm']:.1f} mm, n_e {v['n_e_mm']:.1f} mm",
+            xy=(ne[1], ne[0]),
+            xytext=(ne[1] + 60, ne[0] - 120),
+            fontsize=7,
+            color="C2",
+            arrowprops={"arrowstyle": "-", "color": "C2", "lw": 0.6},
+        )
     _draw(iso, g, 0, 1, threed=True, label=False)
     pts = np.array(list(g["points"].values()) + [w["center"] for w in g["wheels"].values()])
     lo = np.concatenate([pts, *[np.vstack(w["tyre"]) for w in g["wheels"].values()]]).min(0)
@@ -351,6 +363,62 @@ def view_figure(
     )
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
     return fig
+
+
+def compare_figure(before, after, title: str = "", labels=("before", "after")):
+    """Two designs' layouts at design (:func:`geometry` with ``values=False``, or any two
+    geometries) overlaid in front, side and top view: `before` grey, `after` in colour, the
+    hardpoints that moved by more than 0.01 mm circled and listed."""
+    from ._plots import _plt
+
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(16, 5.6))
+    moved = [
+        k
+        for k in after["points"]
+        if k in before["points"] and np.linalg.norm(after["points"][k] - before["points"][k]) > 0.01
+    ]
+    for ax, name in zip(axs, ("front", "side", "top")):
+        a, b, invert, (xl, yl) = VIEWS[name]
+        near = "left" if name == "side" else None
+        _draw_plain(ax, before, a, b, "0.7", near)
+        _draw(ax, after, a, b, label=False, near=near)
+        for k in moved:
+            p, q = before["points"][k], after["points"][k]
+            if near == "left" and q[1] > 1.0:
+                continue
+            ax.plot([p[a], q[a]], [p[b], q[b]], "-", color="r", lw=1.0)
+            ax.plot(q[a], q[b], "o", ms=9, mfc="none", mec="r", mew=1.5)
+        ax.set_title(TITLES[name], fontsize=10)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        if invert:
+            ax.invert_xaxis()
+    axs[2].invert_yaxis()
+    names = sorted({k.split(".", 1)[-1] for k in moved})
+    fig.suptitle(
+        (title + ": " if title else "")
+        + f"{labels[0]} (grey) and {labels[1]} (coloured); moved hardpoints circled red: "
+        + (", ".join(names) if names else "none"),
+        fontsize=9,
+    )
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
+    return fig
+
+
+def _draw_plain(ax, g: dict, a: int, b: int, colour: str, near=None):
+    """`g`'s bodies, links and wheels in one colour (the reference design of a comparison)."""
+    for _, ref, pts in g["bodies"]:
+        for p in pts.values():
+            if near == "left" and (p[1] > 1.0 or ref[1] > 1.0):
+                continue
+            ax.plot([ref[a], p[a]], [ref[b], p[b]], "-", color=colour, lw=3, alpha=0.8)
+    for p, q, _ in g["lines"]:
+        if near == "left" and (p[1] > 1.0 or q[1] > 1.0):
+            continue
+        ax.plot([p[a], q[a]], [p[b], q[b]], "--", color=colour, lw=1.5)
 
 
 def step_values(values: dict, k: int) -> dict:
@@ -422,6 +490,7 @@ __all__ = [
     "geometry",
     "axle_geometry",
     "view_figure",
+    "compare_figure",
     "animate",
     "animate_views",
     "step_values",

@@ -10,6 +10,8 @@ README), optimises with gradients through whole sweeps and writes into ``--out D
 - ``summary.md`` / ``summary.csv``: every target before and after, its window and whether it is
   met; every variable with its bounds;
 - ``targets.png``: each target's value over its load case before and after, window shaded;
+- ``axle.png``: the initial and the optimised design overlaid in front, side and top view,
+  the moved hardpoints circled;
 - ``checkpoint.pkl``: written every ``checkpoint_every`` iterations; ``--resume`` continues
   from it. Ctrl-C writes the best design so far and the checkpoint, then exits.
 
@@ -270,6 +272,9 @@ def write_outputs(args, out: Path, problem, design, state, plots: bool) -> bool:
             f"{args.config}: before (dashed) and after (solid)",
             out / "targets.png",
         )
+        write_axle_comparison(
+            out / "axle.png", design, state["initial"]["z"], state["best"]["z"], args.config
+        )
     print(
         "\nTargets (both wheels unless one is named; before, after: min .. max over the "
         "target's steps; met: before -> after)"
@@ -279,6 +284,22 @@ def write_outputs(args, out: Path, problem, design, state, plots: bool) -> bool:
     print(table_text(vrows))
     print(f"\n{verdict} (status: {state['status']}).")
     return all_met
+
+
+def write_axle_comparison(path: Path, design, z0, z1, config):
+    """The initial and the best design's layouts overlaid (:func:`jaxsusp._view.compare_figure`),
+    moved hardpoints circled: ``axle.png`` beside ``targets.png``."""
+    import jax.numpy as jnp
+
+    from jaxsusp._files import save_figure
+    from jaxsusp._plots import _plt
+    from jaxsusp._view import compare_figure, geometry
+
+    models = [design.apply(design.from_z(jnp.asarray(z))) for z in (z0, z1)]
+    g0, g1 = (geometry(m, values=False) for m in models)
+    fig = compare_figure(g0, g1, f"{Path(config).name}", ("initial", "optimised"))
+    save_figure(fig, path, dpi=90)
+    _plt().close(fig)
 
 
 def _holds_results(path: Path) -> bool:
