@@ -14,7 +14,11 @@ For every load case (the config's ``[[loadcase]]`` tables, or the standard suite
   ``NAME_eq10_15.png``);
 - ``NAME.json``: what was run (config digest, load case), so ``--resume`` skips cases already done;
 - ``axle.png``: the axle in front, side, top and isometric view with both steering axes and
-  the toe neutral points (:mod:`jaxsusp.cli.view`), at the first case's step nearest its base.
+  the toe neutral points (:mod:`jaxsusp.cli.view`), at the first case's step nearest its base;
+- ``report.html``: one self-contained page (plotly, no server, opens offline): per load case
+  a rotatable 3D view of the axle with a slider over the steps and every K&C curve, left and
+  right overlaid, with hover values; the characteristic values at design
+  (:mod:`jaxsusp._report`; needs ``pip install "jaxsusp[report]"``, else says so).
 
 Prints the left wheel's main values per step. Exit code 2 with a one-line message for a bad
 config, an unknown load case or an axle that does not assemble.
@@ -313,6 +317,7 @@ def main(argv=None) -> int:
     bar = Bar(width=30, lines="done")
     writing = threading.Lock()  # held while a case's files are written
     written: list = []
+    runs: list = []  # (case, values, poses) of the cases solved here, for report.html
 
     def work():
         done = 0
@@ -323,6 +328,7 @@ def main(argv=None) -> int:
 
             poses: list = []
             values, eq, C = solve_case(model, case, progress, poses)
+            runs.append((case, values, poses[0]))
             bar.draw(done + case.n, total, f"{case.name}: writing its files")
             if not args.no_plots and not (out / "axle.png").exists():
                 write_axle_view(out / "axle.png", model, case, values, poses[0], args.config)
@@ -370,6 +376,23 @@ def main(argv=None) -> int:
         bar.close("failed")
         return error(f"{args.config}: {exc}")
     bar.close(f"{len(todo)} load case(s) in {clock(bar.elapsed)}")
+    if runs and not args.no_plots:
+        from jaxsusp import _report
+
+        if _report.available():
+            subtitle = (
+                f"{model.meta('template')} ({model.meta('mode')}), {len(runs)} load case(s) "
+                f"run by python -m jaxsusp.sweep"
+                + (
+                    f"; {len(cases) - len(runs)} earlier (see their PNG files)"
+                    if len(runs) < len(cases)
+                    else ""
+                )
+            )
+            _report.write_report(out / "report.html", model, Path(args.config).name, runs, subtitle)
+            print(f"\nreport: {out / 'report.html'} (opens offline in a browser)")
+        else:
+            print(f"\n{_report.MISSING}")
     print(f"\nwrote {out}/")
     return 0
 
