@@ -354,6 +354,7 @@ def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, caps
     assert all(r["status"] == "ok" for r in rows)
     for name in ("summary.md", "margins.png", "correlation.png", "study.json", "curves.npz"):
         assert (out / name).is_file(), name
+    assert (out / "best.png").stat().st_size > 10_000  # the best samples' geometries
     meta = json.loads((out / "study.json").read_text())
     assert meta["method"] == "sobol" and meta["samples"] == N
     summary = (out / "summary.md").read_text()

@@ -365,19 +365,18 @@ def view_figure(
     return fig
 
 
-def compare_figure(before, after, title: str = "", labels=("before", "after")):
-    """Two designs' layouts at design (:func:`geometry` with ``values=False``, or any two
-    geometries) overlaid in front, side and top view: `before` grey, `after` in colour, the
-    hardpoints that moved by more than 0.01 mm circled and listed."""
-    from ._plots import _plt
-
-    plt = _plt()
-    fig, axs = plt.subplots(1, 3, figsize=(16, 5.6))
-    moved = [
+def _moved(before: dict, after: dict) -> list:
+    return [
         k
         for k in after["points"]
         if k in before["points"] and np.linalg.norm(after["points"][k] - before["points"][k]) > 0.01
     ]
+
+
+def _compare_row(axs, before: dict, after: dict, titles: bool = True) -> list:
+    """`before` grey and `after` in colour on three axes (front, side, top); the moved
+    hardpoints circled in red. Returns the moved points' names."""
+    moved = _moved(before, after)
     for ax, name in zip(axs, ("front", "side", "top")):
         a, b, invert, (xl, yl) = VIEWS[name]
         near = "left" if name == "side" else None
@@ -389,7 +388,8 @@ def compare_figure(before, after, title: str = "", labels=("before", "after")):
                 continue
             ax.plot([p[a], q[a]], [p[b], q[b]], "-", color="r", lw=1.0)
             ax.plot(q[a], q[b], "o", ms=9, mfc="none", mec="r", mew=1.5)
-        ax.set_title(TITLES[name], fontsize=10)
+        if titles:
+            ax.set_title(TITLES[name], fontsize=10)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_aspect("equal", adjustable="datalim")
@@ -397,7 +397,18 @@ def compare_figure(before, after, title: str = "", labels=("before", "after")):
         if invert:
             ax.invert_xaxis()
     axs[2].invert_yaxis()
-    names = sorted({k.split(".", 1)[-1] for k in moved})
+    return sorted({k.split(".", 1)[-1] for k in moved})
+
+
+def compare_figure(before, after, title: str = "", labels=("before", "after")):
+    """Two designs' layouts at design (:func:`geometry` with ``values=False``, or any two
+    geometries) overlaid in front, side and top view: `before` grey, `after` in colour, the
+    hardpoints that moved by more than 0.01 mm circled and listed."""
+    from ._plots import _plt
+
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(16, 5.6))
+    names = _compare_row(axs, before, after)
     fig.suptitle(
         (title + ": " if title else "")
         + f"{labels[0]} (grey) and {labels[1]} (coloured); moved hardpoints circled red: "
@@ -405,6 +416,43 @@ def compare_figure(before, after, title: str = "", labels=("before", "after")):
         fontsize=9,
     )
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
+    return fig
+
+
+def best_samples_figure(design, rows: list, n: int = 3, title: str = ""):
+    """The `n` lowest-objective samples of a DOE (its result rows, ``x:NAME [unit]``
+    columns) each overlaid on the initial design, one row of front, side and top view per
+    sample."""
+    import jax.numpy as jnp
+
+    from ._plots import _plt
+
+    plt = _plt()
+    ok = sorted((r for r in rows if r["status"] == "ok"), key=lambda r: float(r["objective"]))
+    best = ok[:n]
+    base = geometry(design.apply(jnp.asarray(design.x0)), values=False)
+    fig, axs = plt.subplots(max(len(best), 1), 3, figsize=(16, 5.0 * max(len(best), 1)))
+    axs = np.atleast_2d(axs)
+    for i, r in enumerate(best):
+        x = np.array([float(r[f"x:{v.name} [{v.unit}]"]) for v in design.variables])
+        g = geometry(design.apply(jnp.asarray(x)), values=False)
+        names = _compare_row(axs[i], base, g)
+        axs[i][0].set_title(
+            f"sample {r['sample']}: objective {float(r['objective']):.4g}, "
+            f"{r['targets_met']} targets met",
+            fontsize=9,
+        )
+        axs[i][1].set_title(f"moved: {', '.join(names) or 'none'}", fontsize=7, wrap=True)
+    if not best:
+        for ax in axs[0]:
+            ax.set_visible(False)
+    fig.suptitle(
+        (title + ": " if title else "")
+        + f"the {len(best)} lowest-objective samples (coloured) on the initial design (grey), "
+        "moved hardpoints circled red",
+        fontsize=9,
+    )
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
     return fig
 
 
@@ -491,6 +539,7 @@ __all__ = [
     "axle_geometry",
     "view_figure",
     "compare_figure",
+    "best_samples_figure",
     "animate",
     "animate_views",
     "step_values",

@@ -12,8 +12,10 @@ its ``[[optimize.target]]`` tables, and writes into ``--out DIR`` (default ``doe
   target's worst value, margin and whether it is met, each constraint's violation, the
   objective the optimiser would see, and the solver status (``ok`` or which load case and
   step failed, with the residual); ``curves.npz`` with ``--curves``;
-- ``summary.md``, ``margins.png`` (each target's margin over the samples) and
-  ``correlation.png`` (rank correlation of every target's margin with every variable).
+- ``summary.md``, ``margins.png`` (each target's margin over the samples),
+  ``correlation.png`` (rank correlation of every target's margin with every variable) and
+  ``best.png`` (the three lowest-objective samples' layouts on the initial design, moved
+  hardpoints circled).
 
 Running the same command again resumes an interrupted study at the first sample not written
 (Ctrl-C stops after the batch in flight is discarded); a larger ``--samples`` extends a
@@ -370,6 +372,13 @@ def main(argv=None) -> int:
             from jaxsusp._plots import plot_doe
 
             plot_doe(problem, design, table, f"{args.config}: {len(table)} samples", out)
+            from jaxsusp._files import save_figure
+            from jaxsusp._plots import _plt
+            from jaxsusp._view import best_samples_figure
+
+            fig = best_samples_figure(design, table, 3, args.config)
+            save_figure(fig, out / "best.png", dpi=80)
+            _plt().close(fig)
     if interrupted:
         print(
             f"\ninterrupted: {len(table)} of {settings.samples} samples are written in {out}/; "
