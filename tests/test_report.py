@@ -36,7 +36,9 @@ FLAGS = [
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    pytest.importorskip("plotly", reason="the report needs plotly (pip install 'jaxsusp[report]')")
+    pytest.importorskip(
+        "plotly", reason="the report needs plotly (a dependency: pip install plotly)"
+    )
     from jaxsusp.cli.sweep import main
 
     out = tmp_path_factory.mktemp("sweep")

@@ -30,8 +30,9 @@ def available() -> bool:
 
 
 MISSING = (
-    "report.html not written: it needs plotly (pip install 'jaxsusp[report]'); the PNG "
-    "figures and CSV files are complete without it"
+    "report.html not written: it needs plotly, a dependency of jaxsusp that is not "
+    "installed here (pip install plotly); the PNG figures and CSV files are complete "
+    "without it"
 )
 
 

@@ -18,7 +18,7 @@ For every load case (the config's ``[[loadcase]]`` tables, or the standard suite
 - ``report.html``: one self-contained page (plotly, no server, opens offline): per load case
   a rotatable 3D view of the axle with a slider over the steps and every K&C curve, left and
   right overlaid, with hover values; the characteristic values at design
-  (:mod:`jaxsusp._report`; needs ``pip install "jaxsusp[report]"``, else says so).
+  (:mod:`jaxsusp._report`; with plotly, a dependency; without it the sweep says so).
 
 Prints the left wheel's main values per step. Exit code 2 with a one-line message for a bad
 config, an unknown load case or an axle that does not assemble.
