@@ -277,7 +277,9 @@ def write_report(path, model, title: str, runs: list, subtitle: str = "") -> Non
     for n, (case, values, poses) in enumerate(runs):
         figs = [axle_3d(model, case, values, poses), curves(case, values)]
         divs = "".join(
-            pio.to_html(f, full_html=False, include_plotlyjs=False, div_id=f"case{n}_{i}")
+            pio.to_html(
+                f, full_html=False, include_plotlyjs=False, div_id=f"case{n}_{i}", auto_play=False
+            )
             for i, f in enumerate(figs)
         )
         parts.append(
