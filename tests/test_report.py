@@ -55,7 +55,8 @@ def test_report_is_self_contained(report):
     assert not re.search(r"<(script|link|img)[^>]+(src|href)=\"https?:", text)
     assert "plotly.js v" in text or "plotly.js" in text
     assert text.count('class="plotly-graph-div"') == 4  # 3D view and curves per case
-    assert "Adams/Car steer axis" in text and "toe neutral points" in text
+    # (plotly's JSON writes "/" as "\/")
+    assert "steer axis" in text and "toe neutral points" in text and "kinematic axis" in text
     assert "parallel_travel" in text and "steering" in text
 
 
