@@ -197,14 +197,9 @@ def channel_rows(problem, analysis) -> list:
 
 
 def _write_rows(path: Path, rows: list):
-    keys: list = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with replacing(path) as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.12g}" if isinstance(v, float) else v) for k, v in r.items()})
+    from jaxsusp.cli.optimize import _write_csv_rows
+
+    _write_csv_rows(path, rows, digits=12)
 
 
 def _corr_md(names, corr) -> str:

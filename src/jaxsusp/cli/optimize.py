@@ -175,7 +175,7 @@ def table_text(rows: list) -> str:
     return "\n".join(lines)
 
 
-def _write_csv_rows(path: Path, rows: list):
+def _write_csv_rows(path: Path, rows: list, digits: int = 10):
     keys = []
     for r in rows:
         keys += [k for k in r if k not in keys]
@@ -183,7 +183,9 @@ def _write_csv_rows(path: Path, rows: list):
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for r in rows:
-            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+            w.writerow(
+                {k: (f"{v:.{digits}g}" if isinstance(v, float) else v) for k, v in r.items()}
+            )
 
 
 def variable_rows(design, z0, z) -> list:
