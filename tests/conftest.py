@@ -213,8 +213,8 @@ def _release_compiled_code():
 
 # --------------------------------------------------------------------------- worker crashes
 #
-# jaxlib 0.10.2 intermittently aborts or segfaults inside XLA's compilation (README,
-# Limitations), killing the xdist worker. xdist then reports the test it was running as
+# jaxlib 0.10.2 intermittently aborts or segfaults inside XLA's compilation
+# (docs/limitations.md), killing the xdist worker. xdist then reports the test it was running as
 # failed ("worker crashed") and hands the file's unfinished tests, that one included, to a
 # fresh worker, which runs them again. A run whose only failures are such crashes, each of
 # whose tests then passed in the fresh worker, passes; the summary lists them. A test that

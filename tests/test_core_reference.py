@@ -188,7 +188,7 @@ def test_macpherson_frame_change():
     """The shipped MacPherson with lca_rear's radial x toward the ball joint, against the
     first core (its radial x along a x e_z: lateral, horizontal): the frame turns by the arm's
     6 deg slope, and the values move by the bushing's 1000 / 1500 N/mm anisotropy times that.
-    The figures are stated in the README (Verification)."""
+    The figures are stated in docs/verification.md."""
     name = "macpherson.toml"
     model = _model(name)
     L = model.element("L.lca_rear")

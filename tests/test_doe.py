@@ -370,7 +370,7 @@ def test_cli_runs_resumes_and_refuses(config, setup, tmp_path, monkeypatch, caps
 @pytest.mark.slow
 def test_two_processes_write_the_rows_of_one(config, setup, tmp_path):
     """``jax.distributed``: two DOE processes with two CPU devices each (four in the mesh,
-    gloo collectives), as the README's worked example runs them, write exactly the rows of
+    gloo collectives), as the DOE guide's worked example runs them, write exactly the rows of
     the same study run here in one process on four devices. Process 1 has no output folder
     of its own: process 0 gathers and writes."""
     import socket

@@ -1,5 +1,5 @@
-"""``python -m jaxsusp.paper``: the README's statements about which of the paper's Section IV
-findings the five-link example reproduces are checked against a fresh run."""
+"""``python -m jaxsusp.paper``: the statements of ``docs/guides/paper.md`` about which of the
+paper's Section IV findings the five-link example reproduces are checked against a fresh run."""
 
 import json
 import re
@@ -35,7 +35,7 @@ def run(tmp_path_factory):
 
 
 def readme_claims():
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "guides" / "paper.md").read_text()
     rows = re.findall(r"^\|.*<!-- (\w+) -->\s*\|\s*(yes|no)\s*\|", text, flags=re.M)
     return dict(rows)
 

@@ -6,6 +6,8 @@ converted from user units (mm, N, N/mm, N*mm/deg, deg) to SI here, once.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import tomllib
 from pathlib import Path
@@ -20,6 +22,30 @@ class InputError(ValueError, TypeError):
     """A bad argument of the Python API (:func:`jaxsusp.loadcase`, :class:`jaxsusp.Loads`,
     :func:`jaxsusp.sweep`, ...); the message names the function, the argument and what was
     expected. Caught by ``except ValueError`` and by ``except TypeError`` alike."""
+
+
+# The reads of every Section while :func:`recording` is active (the docs' config reference
+# is generated from them); None otherwise.
+_READS: contextvars.ContextVar[list | None] = contextvars.ContextVar("_READS", default=None)
+
+
+@contextlib.contextmanager
+def recording():
+    """Record every key a config parser checks or reads, with its kind, default and range:
+    ``with recording() as reads: load(path)``; `reads` is a list of dicts (``path``,
+    ``what``, ``key`` and what the call checked)."""
+    reads: list = []
+    token = _READS.set(reads)
+    try:
+        yield reads
+    finally:
+        _READS.reset(token)
+
+
+def _record(sec, what, key=None, **details):
+    reads = _READS.get()
+    if reads is not None:
+        reads.append({"file": sec.file, "path": sec.path, "what": what, "key": key, **details})
 
 
 class Section:
@@ -48,6 +74,7 @@ class Section:
         return ConfigError(f"{self.file}: {where}: {msg}")
 
     def check_keys(self, allowed, required=()):
+        _record(self, "keys", allowed=tuple(allowed), required=tuple(required))
         for k in self.data:
             if k not in allowed:
                 hint = _close_match(k, allowed)
@@ -66,6 +93,7 @@ class Section:
 
     def table(self, key, required=False):
         """The sub-table `key` (None when absent, unless `required`)."""
+        _record(self, "table", key, required=required)
         if key not in self.data:
             if required:
                 raise self.error(None, f"missing table [{self._sub(key)[1:-1]}]")
@@ -82,6 +110,7 @@ class Section:
         return f"[{base + '.' if base else ''}{key}]"
 
     def string(self, key, default=None, choices=None):
+        _record(self, "string", key, default=default, choices=choices and tuple(choices))
         if key not in self.data:
             if default is None:
                 raise self.error(key, "missing (required)")
@@ -99,12 +128,14 @@ class Section:
         return v
 
     def boolean(self, key, default=False):
+        _record(self, "boolean", key, default=default)
         v = self.data.get(key, default)
         if not isinstance(v, bool):
             raise self.error(key, f"expected true or false, got {v!r}")
         return v
 
     def number(self, key, default=None, *, min=None, positive=False, required=None):
+        _record(self, "number", key, default=default, min=min, positive=positive)
         if key not in self.data:
             if default is None or required:
                 raise self.error(key, "missing (required)")
@@ -112,6 +143,7 @@ class Section:
         return _number(self, key, self.data[key], min=min, positive=positive)
 
     def vector(self, key, n=3, *, positive=False, nonneg=False):
+        _record(self, "vector", key, n=n, positive=positive, nonneg=nonneg)
         if key not in self.data:
             raise self.error(key, "missing (required)")
         v = self.data[key]
@@ -126,6 +158,7 @@ class Section:
 
     def curve(self, key, *, x_name="x", y_name="y"):
         """A table [[x, y], ...] with strictly increasing x, at least 2 rows."""
+        _record(self, "curve", key, x=x_name, y=y_name)
         v = self.data[key]
         if (
             not isinstance(v, list)

@@ -545,7 +545,7 @@ def load_fit(config, data, settings_override=None):
     model = load_config(cfg)
     sec = cfg.table("fit")
     if sec is None:
-        raise ConfigError(f"{cfg.file}: no [fit] section (see the README, 'Fitting to rig data')")
+        raise ConfigError(f"{cfg.file}: no [fit] section (see docs/guides/fitting.md)")
     settings = parse_fit_settings(sec)
     if settings_override:
         settings = dataclasses.replace(settings, **settings_override)

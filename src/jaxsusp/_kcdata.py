@@ -6,7 +6,7 @@ steps are the file's input column), the input column with its unit, and the chan
 ``[[test.channel]]`` each: the file's column and unit, the jaxsusp output it measures, the
 wheel, the rig's repeatability (one standard deviation, in the column's unit) and whether the
 channel's zero is the rig's own (``offset = true``: a constant offset is removed, i.e.
-fitted). See the README, "Fitting to rig data".
+fitted). See the docs, ``docs/guides/fitting.md``.
 
 Config layer only: nothing here imports the solver.
 """

@@ -551,7 +551,7 @@ def load_problem(path, settings_override=None):
     model = load_config(cfg)
     sec = cfg.table("optimize")
     if sec is None:
-        raise ConfigError(f"{cfg.file}: no [optimize] section (see the README, 'Optimisation')")
+        raise ConfigError(f"{cfg.file}: no [optimize] section (see docs/guides/optimisation.md)")
     settings = parse_settings(sec)
     if settings_override:
         settings = dataclasses.replace(settings, **settings_override)

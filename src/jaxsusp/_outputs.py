@@ -28,6 +28,8 @@ class Output:
     - `panels`: ``((kind, position), ...)``: the K&C plot panels it appears in (kinds
       ``travel``, ``steering``, ``force``; position in that figure's grid, row by row).
     - `sweep_only`: only a sweep computes it (it needs the sweep's design point).
+    - `source`: whose definition it follows: the paper (SPEC section 5), Adams/Car (SPEC
+      section 6), MotionView, a K&C rig's, or the operating point itself.
     """
 
     key: str
@@ -38,10 +40,16 @@ class Output:
     short: str = ""
     panels: tuple = ()
     sweep_only: bool = False
+    source: str = ""
 
 
-def _o(key, group, unit, label, doc, short="", panels=(), sweep_only=False):
-    return Output(key, group, unit, label, doc, short, tuple(panels), sweep_only)
+SOURCES = ("paper (SPEC §5)", "Adams/Car (SPEC §6)", "MotionView", "K&C rig", "operating point")
+
+
+def _o(key, group, unit, label, doc, short="", panels=(), sweep_only=False, source=""):
+    if source not in SOURCES:  # pragma: no cover - a registry edit gone wrong
+        raise RuntimeError(f"output {key!r}: source {source!r} is not one of {SOURCES}")
+    return Output(key, group, unit, label, doc, short, tuple(panels), sweep_only, source)
 
 
 T, S, F = "travel", "steering", "force"
@@ -56,6 +64,7 @@ OUTPUTS = (
         "toe angle, + toe-in",
         "toe",
         ((T, 0), (S, 0), (F, 0)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "camber_deg",
@@ -65,6 +74,7 @@ OUTPUTS = (
         "camber angle, + top outward",
         "camber",
         ((T, 1), (S, 2), (F, 1)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "caster_deg",
@@ -75,6 +85,7 @@ OUTPUTS = (
         "rearward",
         "caster",
         ((T, 2), (S, 3), (F, 15)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "kpi_deg",
@@ -84,6 +95,7 @@ OUTPUTS = (
         "kingpin inclination of Adams/Car's steer axis, + top inboard",
         "KPI",
         ((T, 3), (S, 4)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "scrub_radius_mm",
@@ -93,6 +105,7 @@ OUTPUTS = (
         "Adams/Car's steer axis at the ground: lateral distance from the contact point, + axis "
         "inboard",
         panels=((T, 16), (S, 12)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "caster_trail_mm",
@@ -102,6 +115,7 @@ OUTPUTS = (
         "Adams/Car's steer axis at the ground: longitudinal distance from the contact point "
         "(caster moment arm), + axis ahead",
         panels=((T, 17), (S, 13)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "kingpin_offset_mm",
@@ -110,6 +124,7 @@ OUTPUTS = (
         "kingpin offset [mm]",
         "Adams/Car's steer axis at wheel-centre height: lateral distance from the wheel "
         "centre, + axis inboard",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "caster_offset_mm",
@@ -118,6 +133,7 @@ OUTPUTS = (
         "caster offset [mm]",
         "Adams/Car's steer axis at wheel-centre height: longitudinal distance from the wheel "
         "centre, + axis ahead",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "caster_k_deg",
@@ -126,6 +142,7 @@ OUTPUTS = (
         "caster, C-based axis [deg]",
         "caster angle of the paper's kinematic steering axis (column 14 of C, wheels free "
         "vertically under their loads), + top rearward",
+        source="paper (SPEC §5)",
     ),
     _o(
         "kpi_k_deg",
@@ -134,6 +151,7 @@ OUTPUTS = (
         "KPI, C-based axis [deg]",
         "kingpin inclination of the paper's kinematic steering axis (column 14 of C), + top "
         "inboard",
+        source="paper (SPEC §5)",
     ),
     _o(
         "r_k_mm",
@@ -144,6 +162,7 @@ OUTPUTS = (
         "the axis meets the ground inboard of the contact point",
         "r_k",
         ((T, 4), (S, 5), (F, 2)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "n_k_mm",
@@ -154,6 +173,7 @@ OUTPUTS = (
         "when the axis meets the ground ahead of the contact point",
         "n_k",
         ((T, 5), (S, 6), (F, 3)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "p_k_mm",
@@ -163,6 +183,7 @@ OUTPUTS = (
         "kinematic steering axis: lever arm of the vertical wheel load",
         "p_k",
         ((T, 6), (F, 4)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "kingpin_offset_k_mm",
@@ -171,6 +192,7 @@ OUTPUTS = (
         "kingpin offset, C-based axis [mm]",
         "the paper's kinematic steering axis at wheel-centre height: lateral distance from "
         "the wheel centre, c14,1 / c14,6",
+        source="paper (SPEC §5)",
     ),
     _o(
         "caster_offset_k_mm",
@@ -179,6 +201,7 @@ OUTPUTS = (
         "caster offset, C-based axis [mm]",
         "the paper's kinematic steering axis at wheel-centre height: longitudinal distance "
         "from the wheel centre, c14,2 / c14,6",
+        source="paper (SPEC §5)",
     ),
     _o(
         "i_steer_mm_per_deg",
@@ -188,6 +211,7 @@ OUTPUTS = (
         "steering ratio: rack travel per degree of wheel steer",
         "i_steer",
         ((T, 7), (S, 7), (F, 5)),
+        source="paper (SPEC §5)",
     ),
     # -- each wheel: the elastic steering axis / toe neutral point (paper, section 3) ---------
     _o(
@@ -198,6 +222,7 @@ OUTPUTS = (
         "steering-wheel angle (through the rack: rack travel over the pinion's gain) per this "
         "wheel's steer, wheel heights held",
         panels=((S, 14),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "r_e_mm",
@@ -208,6 +233,7 @@ OUTPUTS = (
         "gives no toe)",
         "r_e",
         ((T, 8), (S, 8), (F, 6)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "n_e_mm",
@@ -217,6 +243,7 @@ OUTPUTS = (
         "elastic axis: longitudinal position of the toe neutral point for lateral force",
         "n_e",
         ((T, 9), (S, 9), (F, 7)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "p_e_mm",
@@ -226,6 +253,7 @@ OUTPUTS = (
         "elastic axis: lever arm of the vertical wheel load about it",
         "p_e",
         ((T, 10), (F, 8)),
+        source="paper (SPEC §5)",
     ),
     _o(
         "c66_deg_per_kNm",
@@ -235,11 +263,33 @@ OUTPUTS = (
         "toe compliance: wheel rotation about z per moment about z, C(6,6)",
         "c6,6",
         ((T, 11), (S, 10), (F, 9)),
+        source="paper (SPEC §5)",
     ),
     # -- each wheel: position and load --------------------------------------------------------
-    _o("wheel_center_x_mm", "side", "mm", "wheel centre x [mm]", "wheel centre, global x"),
-    _o("wheel_center_y_mm", "side", "mm", "wheel centre y [mm]", "wheel centre, global y"),
-    _o("wheel_center_z_mm", "side", "mm", "wheel centre z [mm]", "wheel centre, global z"),
+    _o(
+        "wheel_center_x_mm",
+        "side",
+        "mm",
+        "wheel centre x [mm]",
+        "wheel centre, global x",
+        source="operating point",
+    ),
+    _o(
+        "wheel_center_y_mm",
+        "side",
+        "mm",
+        "wheel centre y [mm]",
+        "wheel centre, global y",
+        source="operating point",
+    ),
+    _o(
+        "wheel_center_z_mm",
+        "side",
+        "mm",
+        "wheel centre z [mm]",
+        "wheel centre, global z",
+        source="operating point",
+    ),
     _o(
         "wheel_travel_mm",
         "side",
@@ -247,6 +297,7 @@ OUTPUTS = (
         "wheel travel [mm]",
         "wheel-centre z from design, + bump",
         panels=((F, 11),),
+        source="operating point",
     ),
     _o(
         "loaded_radius_mm",
@@ -254,6 +305,7 @@ OUTPUTS = (
         "mm",
         "loaded radius [mm]",
         "loaded tyre radius at the operating point",
+        source="operating point",
     ),
     _o(
         "vertical_force_N",
@@ -262,6 +314,7 @@ OUTPUTS = (
         "vertical wheel force [N]",
         "upward force on the wheel centre from the jack or the tyre",
         panels=((F, 14),),
+        source="operating point",
     ),
     _o(
         "wheel_recession_mm",
@@ -270,6 +323,7 @@ OUTPUTS = (
         "wheel recession (+ rear) [mm]",
         "wheel-centre x from design, + rearward",
         panels=((T, 14), (F, 10)),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "track_change_mm",
@@ -278,6 +332,7 @@ OUTPUTS = (
         "track change (+ out) [mm]",
         "tyre contact point's lateral move from design, + outward",
         panels=((T, 13),),
+        source="Adams/Car (SPEC §6)",
     ),
     # -- each wheel: K&C tangents (Adams/Car definitions, from C) -----------------------------
     _o(
@@ -286,6 +341,7 @@ OUTPUTS = (
         "deg/mm",
         "bump steer [deg/mm]",
         "d toe / d wheel travel in parallel travel",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "bump_camber_deg_per_mm",
@@ -293,6 +349,7 @@ OUTPUTS = (
         "deg/mm",
         "bump camber [deg/mm]",
         "d camber / d wheel travel in parallel travel",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "wheel_rate_N_per_mm",
@@ -301,6 +358,7 @@ OUTPUTS = (
         "wheel rate [N/mm]",
         "vertical force per wheel travel in parallel travel",
         panels=((T, 12),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "ride_rate_N_per_mm",
@@ -308,6 +366,7 @@ OUTPUTS = (
         "N/mm",
         "ride rate [N/mm]",
         "the wheel rate in series with the tyre rate",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "anti_dive_pct",
@@ -316,6 +375,7 @@ OUTPUTS = (
         "anti-dive [%]",
         "front axle: braking at the contact patch (outboard brakes), with [vehicle]'s brake "
         "share; NaN on a rear axle",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "anti_lift_pct",
@@ -324,6 +384,7 @@ OUTPUTS = (
         "anti-lift [%]",
         "front axle: drive force at the wheel centre, with [vehicle]'s drive share; rear axle: "
         "braking at the contact patch, with the rear brake share (1 - brake_front)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "anti_squat_pct",
@@ -332,6 +393,7 @@ OUTPUTS = (
         "anti-squat [%]",
         "rear axle: drive force at the wheel centre (inboard drive), with the rear drive share "
         "(1 - drive_front); NaN on a front axle",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "aligning_torque_steer_deg_per_kNm",
@@ -341,6 +403,7 @@ OUTPUTS = (
         "rotation about +z per aligning torque on both wheels, C(6,6) + C(6,12) (Adams/Car's "
         "steer compliance: + steers the left wheel to the left, i.e. toe-out of this wheel in "
         "its own side's frame; not the toe-in sign of toe_deg)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "aligning_torque_camber_deg_per_kNm",
@@ -348,6 +411,7 @@ OUTPUTS = (
         "deg/kNm",
         "aligning-torque camber [deg/kN·m]",
         "camber per aligning torque on both wheels, C(4,6) + C(4,12)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "lateral_force_steer_deg_per_kN",
@@ -357,6 +421,7 @@ OUTPUTS = (
         "rotation about +z per lateral force (+y) at both contact patches (+ toe-out of this "
         "wheel in its own side's frame, as Adams/Car's steer angle of the left wheel: the "
         "opposite of toe_deg's sign)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "lateral_force_camber_deg_per_kN",
@@ -364,6 +429,7 @@ OUTPUTS = (
         "deg/kN",
         "lateral-force camber [deg/kN]",
         "camber per lateral force (+y) at both contact patches",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "braking_force_steer_deg_per_kN",
@@ -373,6 +439,7 @@ OUTPUTS = (
         "rotation about +z per braking force (+x) at both contact patches (+ toe-out of this "
         "wheel in its own side's frame, as Adams/Car's steer angle of the left wheel: the "
         "opposite of toe_deg's sign)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "braking_force_camber_deg_per_kN",
@@ -380,6 +447,7 @@ OUTPUTS = (
         "deg/kN",
         "braking-force camber [deg/kN]",
         "camber per braking force (+x) at both contact patches",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "bump_caster_deg_per_mm",
@@ -391,6 +459,7 @@ OUTPUTS = (
         "motions",
         panels=((T, 24),),
         sweep_only=True,
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "jacking_force_N_per_kN",
@@ -401,6 +470,7 @@ OUTPUTS = (
         "both contact patches (+y in this side's frame: toward the left wheel's inboard side), "
         "the wheel pads held (K&C rig lateral test)",
         panels=((F, 19),),
+        source="K&C rig",
     ),
     _o(
         "roll_steer_deg_per_deg",
@@ -410,6 +480,7 @@ OUTPUTS = (
         "toe (+ toe-in) per axle roll that lifts this wheel, opposing vertical forces, tyres "
         "included in the roll (Adams/Car)",
         panels=((T, 18),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "roll_camber_deg_per_deg",
@@ -418,6 +489,7 @@ OUTPUTS = (
         "roll camber [deg/deg]",
         "camber to the body (+ top outward) per axle roll that lifts this wheel",
         panels=((T, 19),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "roll_caster_deg_per_deg",
@@ -429,6 +501,7 @@ OUTPUTS = (
         "second-order differences of the steps; NaN at steps of other motions",
         panels=((T, 27),),
         sweep_only=True,
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "fvsa_length_mm",
@@ -438,6 +511,7 @@ OUTPUTS = (
         "wheel centre to its front-view instant centre in parallel travel, + instant centre "
         "inboard; NaN beyond 1 km (the arms parallel in that view)",
         panels=((T, 22),),
+        source="MotionView",
     ),
     _o(
         "fvsa_angle_deg",
@@ -445,6 +519,7 @@ OUTPUTS = (
         "deg",
         "front-view swing arm angle [deg]",
         "of the line from the wheel centre to that instant centre, + instant centre above",
+        source="MotionView",
     ),
     _o(
         "svsa_length_mm",
@@ -454,6 +529,7 @@ OUTPUTS = (
         "wheel centre to its side-view instant centre in parallel travel, + instant centre "
         "rearward; NaN beyond 1 km",
         panels=((T, 23),),
+        source="MotionView",
     ),
     _o(
         "svsa_angle_deg",
@@ -461,6 +537,7 @@ OUTPUTS = (
         "deg",
         "side-view swing arm angle [deg]",
         "of the line from the wheel centre to that instant centre, + instant centre above",
+        source="MotionView",
     ),
     _o(
         "spring_motion_ratio_mm_per_mm",
@@ -469,6 +546,7 @@ OUTPUTS = (
         "spring motion ratio [mm/mm]",
         "spring compression per wheel travel in parallel travel",
         panels=((T, 20),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "damper_motion_ratio_mm_per_mm",
@@ -478,6 +556,7 @@ OUTPUTS = (
         "compression of the damper (stop) line per wheel travel in parallel travel (the "
         "template's damper points, else the spring's); NaN without a corner spring",
         panels=((T, 25),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "arb_link_motion_ratio_mm_per_mm",
@@ -487,6 +566,7 @@ OUTPUTS = (
         "travel of the anti-roll-bar drop link's arm end along the link, toward the bar, per "
         "wheel travel in parallel travel; NaN without a bar",
         panels=((T, 26),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "wheel_center_x_stiffness_N_per_mm",
@@ -495,6 +575,7 @@ OUTPUTS = (
         "wheel-centre x stiffness [N/mm]",
         "1 / C(1,1): x force at this wheel centre alone per its x displacement",
         panels=((F, 16),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "wheel_center_y_stiffness_N_per_mm",
@@ -503,6 +584,7 @@ OUTPUTS = (
         "wheel-centre y stiffness [N/mm]",
         "1 / C(2,2)",
         panels=((F, 17),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "wheel_center_z_stiffness_N_per_mm",
@@ -510,6 +592,7 @@ OUTPUTS = (
         "N/mm",
         "wheel-centre z stiffness [N/mm]",
         "1 / C(3,3) (the other wheel free: the anti-roll bar acts)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "longitudinal_compliance_wc_mm_per_kN",
@@ -517,6 +600,7 @@ OUTPUTS = (
         "mm/kN",
         "x compliance, wheel centre [mm/kN]",
         "wheel-centre x displacement per x force at the wheel centre, C(1,1)",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "longitudinal_compliance_cp_mm_per_kN",
@@ -525,6 +609,7 @@ OUTPUTS = (
         "x compliance, contact patch [mm/kN]",
         "wheel-centre x displacement per x force at the contact patch, C(1,1) - R C(1,5)",
         panels=((F, 18),),
+        source="Adams/Car (SPEC §6)",
     ),
     # -- the rack ------------------------------------------------------------------------------
     _o(
@@ -534,6 +619,7 @@ OUTPUTS = (
         "rack travel (+ toward +y) [mm]",
         "rack travel from design, + toward +y",
         panels=((F, 13),),
+        source="operating point",
     ),
     _o(
         "rack_force_N",
@@ -543,6 +629,7 @@ OUTPUTS = (
         "force of the steering system on the rack, + toward +y (pushing the rack that way; "
         "the opposite of the tie rods' force on a held rack)",
         panels=((S, 11), (F, 12)),
+        source="operating point",
     ),
     _o(
         "steering_wheel_angle_deg",
@@ -550,6 +637,7 @@ OUTPUTS = (
         "deg",
         "steering-wheel angle [deg]",
         "held steering-wheel angle",
+        source="operating point",
     ),
     _o(
         "torsion_bar_torque_Nm",
@@ -557,6 +645,7 @@ OUTPUTS = (
         "N·m",
         "torsion-bar torque [N·m]",
         "torque in the steering column's torsion bar",
+        source="operating point",
     ),
     # -- the axle ------------------------------------------------------------------------------
     _o(
@@ -566,8 +655,16 @@ OUTPUTS = (
         "roll-centre height [mm]",
         "kinematic roll centre above the ground under the wheels",
         panels=((T, 15),),
+        source="Adams/Car (SPEC §6)",
     ),
-    _o("roll_center_y_mm", "axle", "mm", "roll-centre y [mm]", "kinematic roll centre, global y"),
+    _o(
+        "roll_center_y_mm",
+        "axle",
+        "mm",
+        "roll-centre y [mm]",
+        "kinematic roll centre, global y",
+        source="Adams/Car (SPEC §6)",
+    ),
     _o(
         "force_roll_center_height_mm",
         "axle",
@@ -577,6 +674,7 @@ OUTPUTS = (
         "increments (lateral force at both contact patches, the pads held: lateral and "
         "jacking force) meet (K&C rig)",
         panels=((F, 20),),
+        source="K&C rig",
     ),
     _o(
         "force_roll_center_y_mm",
@@ -584,6 +682,7 @@ OUTPUTS = (
         "mm",
         "force-based roll-centre y [mm]",
         "force-based roll centre, global y",
+        source="K&C rig",
     ),
     _o(
         "roll_rate_Nmm_per_deg",
@@ -591,6 +690,7 @@ OUTPUTS = (
         "N·mm/deg",
         "roll rate [N·mm/deg]",
         "roll moment per roll angle in opposite travel",
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "total_roll_rate_Nmm_per_deg",
@@ -599,8 +699,16 @@ OUTPUTS = (
         "total roll rate [N·mm/deg]",
         "roll moment per axle roll with the tyres (in series with the roll rate)",
         panels=((T, 21),),
+        source="Adams/Car (SPEC §6)",
     ),
-    _o("track_mm", "axle", "mm", "track [mm]", "between the tyre contact points"),
+    _o(
+        "track_mm",
+        "axle",
+        "mm",
+        "track [mm]",
+        "between the tyre contact points",
+        source="Adams/Car (SPEC §6)",
+    ),
     _o(
         "steer_angle_left_deg",
         "axle",
@@ -608,6 +716,7 @@ OUTPUTS = (
         "steer angle left [deg]",
         "left wheel's steer from the design toe, + turning left",
         sweep_only=True,
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "steer_angle_right_deg",
@@ -616,6 +725,7 @@ OUTPUTS = (
         "steer angle right [deg]",
         "right wheel's steer from the design toe, + turning left",
         sweep_only=True,
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "ackermann_error_deg",
@@ -625,6 +735,7 @@ OUTPUTS = (
         "inner wheel's steer minus the Ackermann angle for the outer one, + inner steers more",
         panels=((S, 1),),
         sweep_only=True,
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "percent_ackermann_pct",
@@ -636,6 +747,7 @@ OUTPUTS = (
         "0.1 deg or more on average",
         sweep_only=True,
         panels=((S, 15),),
+        source="Adams/Car (SPEC §6)",
     ),
     _o(
         "turning_circle_mm",
@@ -646,6 +758,7 @@ OUTPUTS = (
         "method 1); NaN unless both wheels steer one way, 0.1 deg or more on average",
         sweep_only=True,
         panels=((S, 16),),
+        source="MotionView",
     ),
 )
 

@@ -45,11 +45,11 @@ from ._model import (
 
 
 class PlausibilityWarning(UserWarning):
-    """A design or a result that is computed but not plausible (see the README's
-    *Plausibility checks*)."""
+    """A design or a result that is computed but not plausible (see
+    ``docs/guides/sweeps.md``, *Plausibility checks*)."""
 
 
-# Thresholds (documented in the README, "Plausibility checks").
+# Thresholds (documented in docs/guides/sweeps.md, "Plausibility checks").
 POINT_REACH_MM = 1500.0  # refused: a hardpoint further than this from its wheel centre
 RADIUS_WARN_MM = 10.0  # warned: loaded radius vs wheel-centre height
 RADIUS_REFUSE_MM = 50.0  # refused beyond this, or beyond RADIUS_REFUSE_FRACTION of the radius

@@ -21,8 +21,8 @@ Running the same command again resumes an interrupted study at the first sample 
 (Ctrl-C stops after the batch in flight is discarded); a larger ``--samples`` extends a
 Sobol' or uniform study. Batches are sharded over every JAX device (``--cpu-devices N`` splits
 the CPU into N), and over processes with ``--coordinator HOST:PORT --num-processes N
---process-id I`` (``jax.distributed``; process 0 writes). See the README, "Design of
-experiments".
+--process-id I`` (``jax.distributed``; process 0 writes). See
+``docs/guides/doe.md``.
 
 Exit codes: 0 the study is complete; 2 bad input (one-line message); 130 interrupted.
 """

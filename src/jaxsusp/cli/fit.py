@@ -3,7 +3,7 @@
 `CONFIG` is an axle config with a ``[fit]`` section (the parameters, as ``[[fit.variable]]``
 tables like the optimiser's, optional ``[[fit.box]]`` tolerance boxes and the solver's
 settings); `DATA` is a mapping file (or a folder holding ``knc.toml``) that names the rig's
-CSV files, their channels and units (see the README, "Fitting to rig data"). Writes into
+CSV files, their channels and units (see ``docs/guides/fitting.md``). Writes into
 ``--out DIR`` (default ``fit/<config name>``, ``-2``, ``-3``, ... after earlier runs):
 
 - ``<name>_fitted.toml``: the config with the fitted values (loadable; the input untouched);

@@ -1,8 +1,8 @@
 """``python -m jaxsusp.optimize CONFIG``: move hardpoints and rates until targets are met.
 
-Reads the config's ``[optimize]`` section (design variables, targets, constraints; see the
-README), optimises with gradients through whole sweeps and writes into ``--out DIR``
-(default ``optimize/<config name>``):
+Reads the config's ``[optimize]`` section (design variables, targets, constraints; see
+``docs/guides/optimisation.md``), optimises with gradients through whole sweeps and writes
+into ``--out DIR`` (default ``optimize/<config name>``):
 
 - ``<name>_optimized.toml``: the best design, a loadable config (the input is never touched);
 - ``history.csv``: objective, every term, every constraint violation, gradient norm and the

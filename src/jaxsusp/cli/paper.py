@@ -386,11 +386,15 @@ def write_csv(d: dict, out: Path):
     _write(out / "paper_braking.csv", cols)
 
 
-def main(argv=None) -> int:
+def _parser():
     p = argparse.ArgumentParser(prog="python -m jaxsusp.paper", description=__doc__.split("\n")[0])
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="axle config (TOML)")
     p.add_argument("--out", type=Path, default=Path("paper"), help="output folder")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
     start()
     import jaxsusp
     from jaxsusp.cli._paths import check_out_dir
