@@ -50,7 +50,7 @@ STEPS = 5 if SMOKE else 21
 # A config names a template (here `multilink_5`: two upper links, a lower transverse link, a
 # tension strut and the tie rod per corner), its hardpoints in the Adams/Car frame (x
 # rearward, y right, z up; mm), the bushings, spring, stops and steering. `load` checks every
-# key and switches JAX to float64.
+# key (and refuses to build with float64 off: the first cell switched it on).
 
 # %%
 model = jaxsusp.load(CONFIG)

@@ -174,7 +174,7 @@ class _DeviceScheduling:
 # notebook run (several minutes in one process) must not be the last file to start. The
 # MULTI_DEVICE files lead, so that the device worker starts on them while the other worker
 # takes the notebooks.
-SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_chrono.py")
+SLOW_FIRST = ("test_notebooks.py", "test_optimize.py", "test_chrono.py", "test_docs.py")
 
 
 def pytest_collection_modifyitems(items):

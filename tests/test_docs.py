@@ -22,6 +22,7 @@ import re
 import shlex
 import sys
 import tomllib
+import warnings
 from pathlib import Path
 
 import pytest
@@ -208,6 +209,23 @@ def test_options_in_the_text_exist():
     assert not bad, f"options named in the docs that the command does not have: {bad}"
 
 
+def test_linked_files_exist_and_are_in_the_site():
+    # mkdocs leaves folders named templates/ out of the site (a theme folder), saying so only
+    # at INFO level: such an image would be missing from the built pages.
+    bad = []
+    for page in TEXT_PAGES:
+        for target in re.findall(
+            r"\]\(([^)#:\s]+\.(?:png|gif|svg|md|ipynb))(?:#[^)]*)?\)", page.read_text()
+        ):
+            path = (page.parent / target).resolve()
+            generated = path.is_relative_to(DOCS) and str(path.relative_to(DOCS)) in reference.PAGES
+            if not path.exists() and not generated:
+                bad.append((_rel(page), target, "missing"))
+            elif page.is_relative_to(DOCS) and "templates" in path.relative_to(DOCS).parts[:-1]:
+                bad.append((_rel(page), target, "in a templates/ folder"))
+    assert not bad, bad
+
+
 # -- code blocks ------------------------------------------------------------------------------
 
 
@@ -308,15 +326,23 @@ def test_python_blocks_run(page, scratch):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    import jaxsusp
+
     cache = jax.config.jax_compilation_cache_dir
     env = os.environ.get("XLA_FLAGS")
     ns = {"__name__": "__main__"}
     try:
-        for lang, line, text in code_blocks(page):
-            if lang != "python":
-                continue
-            exec(compile(text, f"{_rel(page)}:{line}", "exec"), ns)
-            plt.close("all")
+        with warnings.catch_warnings(record=True) as seen:
+            # The warnings a page says its code gives (a Chrono import's note) are shown to a
+            # user, not raised; any other warning still fails the test.
+            warnings.simplefilter("error")
+            warnings.simplefilter("always", jaxsusp.ChronoWarning)
+            for lang, line, text in code_blocks(page):
+                if lang != "python":
+                    continue
+                exec(compile(text, f"{_rel(page)}:{line}", "exec"), ns)
+                plt.close("all")
+        assert all(issubclass(w.category, jaxsusp.ChronoWarning) for w in seen), seen
     finally:
         # A page may turn the persistent cache on or set XLA_FLAGS for a new process.
         jax.config.update("jax_compilation_cache_dir", cache)

@@ -23,6 +23,7 @@ from nbclient import NotebookClient
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE = ROOT / "notebooks"
 TARGET = ROOT / "docs" / "notebooks"
+DPI = 50
 
 
 def main(argv=None) -> int:
@@ -42,6 +43,10 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         print(f"=== {src.name}: running (a fresh kernel; compiling takes most of it)", flush=True)
         nb = nbformat.read(src, as_version=4)
+        # Figures at a screen's resolution (the notebooks' K&C figures are large), set in a
+        # cell run first and dropped from the copy.
+        setup = nbformat.v4.new_code_cell(f"%config InlineBackend.rc = {{'figure.dpi': {DPI}}}")
+        nb.cells.insert(0, setup)
         with tempfile.TemporaryDirectory() as out:
             os.environ["JAXSUSP_NOTEBOOK_OUT"] = out
             os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
@@ -52,6 +57,14 @@ def main(argv=None) -> int:
                 resources={"metadata": {"path": str(ROOT)}},
             )
             client.execute()
+        nb.cells.pop(0)
+        for cell in nb.cells:  # numbered from 1, as if the dropped cell had not run
+            if cell.cell_type == "code" and cell.get("execution_count"):
+                cell.execution_count -= 1
+                for o in cell.get("outputs", []):
+                    if o.get("execution_count"):
+                        o["execution_count"] -= 1
+        nb.metadata.pop("jupytext", None)  # a rendered copy, not paired with a .py
         dest = TARGET / src.name
         tmp = dest.with_suffix(".ipynb.tmp")
         nbformat.write(nb, tmp)

@@ -102,7 +102,9 @@ def api_page() -> str:
     ]
     for module, names in api_groups().items():
         mod = importlib.import_module(f"jaxsusp.{module}")
-        title = (mod.__doc__ or module).strip().splitlines()[0].rstrip(".")
+        para = (mod.__doc__ or module).strip().split("\n\n")[0]
+        title = re.split(r"\.\s+(?=[A-Z])", " ".join(para.split()))[0].rstrip(".")  # 1st sentence
+        title = re.sub(r":\w+:`~?([^`]*)`", r"\1", title).replace("``", "`")  # rst roles
         lines += [f"## {_md(title)}", "", f"`jaxsusp.{module}`", ""]
         for name in names:
             lines += [

@@ -1,4 +1,4 @@
-"""The layout figures of the README's template section: python docs/templates/make_figures.py"""
+"""The layout figures of the README's template section: python docs/layouts/make_figures.py"""
 
 import warnings
 from pathlib import Path
