@@ -155,8 +155,8 @@ _UNIT_SUFFIX = re.compile(
 
 
 def _known_names() -> set:
-    """Names a page may write in backticks that end like an output: the outputs, the CSV
-    columns of eq. 10/15 and the DOE, the config keys and the rate paths."""
+    """Names a page may write in backticks that end like an output: the outputs and the
+    config keys."""
     from jaxsusp._outputs import OUTPUTS
 
     names = {o.key for o in OUTPUTS}
@@ -172,8 +172,6 @@ NOT_OUTPUTS = {
     "eq15_rz_change_deg",
     "braking_force_N",
     "lateral_force_N",
-    "vertical_force_N",
-    "wheel_travel_mm",
 }
 
 

@@ -5,10 +5,11 @@ import os
 import sys
 from pathlib import Path
 
-import jax
+os.environ.setdefault("JAX_PLATFORMS", "cpu")  # before JAX starts: the docs need no GPU
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
-os.environ.setdefault("JAX_PLATFORMS", "cpu")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mkdocs_gen_files  # noqa: E402
