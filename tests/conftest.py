@@ -48,13 +48,17 @@ DEVICES = 4
 _device_node = []  # the controller's worker with DEVICES devices (at most one, alive)
 
 
-# XLA:CPU's legacy elemental emitters instead of its MLIR fusion emitters: the suite is nearly
-# all compilation, and they compile it in about 0.63x the CPU time (tests/test_eq10_15.py
-# paired with the default, 0.70x wall; peak memory lower) for the same results and slower
-# runs of the compiled code. Only where this jaxlib knows the flag (an unknown XLA flag
-# aborts the process): one probe per run, by the controller; JAXSUSP_TEST_XLA_DEFAULTS=1
-# tests XLA's defaults instead.
-FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false"
+# The suite is nearly all compilation, so it compiles for compile time, not run time:
+# - XLA:CPU's legacy elemental emitters instead of its MLIR fusion emitters: 0.63x the CPU
+#   time of the compile (tests/test_eq10_15.py paired with the default, 0.70x wall; peak
+#   memory lower);
+# - LLVM's optimisation level 0 on top: test_eq10_15.py 0.70x / 0.82x wall (two pairs),
+#   test_roll_vertical_force.py 0.77x; the fast subset the same (99 s against 103 s).
+# Same results to rounding (IEEE operations either way; every test's tolerance holds), slower
+# runs of the compiled code (the five-link sweep 2.8x), which the tests hardly do. Only
+# where this jaxlib knows the flags (an unknown XLA flag aborts the process): one probe per
+# run, by the controller; JAXSUSP_TEST_XLA_DEFAULTS=1 tests XLA's defaults instead.
+FAST_COMPILE = ("--xla_cpu_use_fusion_emitters=false", "--xla_backend_optimization_level=0")
 
 
 def _fast_compile_flags() -> list:
@@ -68,7 +72,7 @@ def _fast_compile_flags() -> list:
         try:
             r = subprocess.run(
                 [sys.executable, "-c", "import jax; jax.devices()"],
-                env={**os.environ, "XLA_FLAGS": FAST_COMPILE, "JAX_PLATFORMS": "cpu"},
+                env={**os.environ, "XLA_FLAGS": " ".join(FAST_COMPILE), "JAX_PLATFORMS": "cpu"},
                 capture_output=True,
                 timeout=120,
             )
@@ -76,7 +80,7 @@ def _fast_compile_flags() -> list:
         except subprocess.TimeoutExpired:
             known = "0"
         os.environ["JAXSUSP_TEST_FAST_COMPILE"] = known  # the workers inherit it
-    return [FAST_COMPILE] if known == "1" else []
+    return list(FAST_COMPILE) if known == "1" else []
 
 
 def pytest_configure(config):
@@ -84,7 +88,7 @@ def pytest_configure(config):
     flags = [
         f
         for f in os.environ.get("XLA_FLAGS", "").split()
-        if not f.startswith("--xla_force_host_platform_device_count=") and f != FAST_COMPILE
+        if not f.startswith("--xla_force_host_platform_device_count=") and f not in FAST_COMPILE
     ]
     os.environ["XLA_FLAGS"] = " ".join(
         [*flags, *_fast_compile_flags(), f"--xla_force_host_platform_device_count={n}"]
