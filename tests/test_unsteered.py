@@ -70,7 +70,12 @@ def test_rigid_unsteered_equals_steered_with_rack_held(tmp_path):
                 if np.isnan(y):  # not this axle's value (no bar link, front-axle anti-squat)
                     assert np.isnan(x), (g, k)
                     continue
-                assert abs(x - y) <= 1e-12 * max(abs(y), 1.0), (g, k, x, y)
+                # A length's floor is 1e-12 m, as for the poses above: a value that is zero by
+                # symmetry (the force roll centre's y) is a difference of coordinates of about
+                # 1 m, a few float64 roundings of 1 m (-5.6e-16 against +5.6e-16 m when the
+                # tests compile at XLA's optimisation level 0), over 1e-12 of 1 mm.
+                floor = 1e3 if k.endswith("_mm") else 1.0
+                assert abs(x - y) <= 1e-12 * max(abs(y), floor), (g, k, x, y)
                 shared += 1
         assert shared > 60
         assert cva["rack"] == {}
