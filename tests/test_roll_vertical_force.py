@@ -63,6 +63,10 @@ def test_roll_derivative_is_the_implicit_one(model):
 
     _, d = jax.jvp(toe, (jax.numpy.asarray(k0),), (jax.numpy.asarray(1.0),))
     h = 1e-3 * k0
-    fd = (float(toe(k0 + h)) - float(toe(k0 - h))) / (2 * h)
+    # The rates as arrays (of the model's own kind), not Python floats: a float in a model is
+    # a static value to jit, so each would compile the sweep anew; as arrays both share the
+    # compilation of the test above.
+    at = lambda k: jax.numpy.asarray(k)  # noqa: E731
+    fd = (float(toe(at(k0 + h))) - float(toe(at(k0 - h)))) / (2 * h)
     assert float(d) == pytest.approx(fd, rel=1e-5)
     assert abs(fd) * k0 > 1e-4  # the toe at 4 deg of roll depends on the spring rate
