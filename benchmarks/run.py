@@ -31,6 +31,7 @@ import platform
 import resource
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -104,19 +105,63 @@ def compile_fn(fn, *args):
     return compiled, t1 - t0, t2 - t1, mem
 
 
-def run_time(compiled, *args, min_time=1.0, max_reps=5):
+IDLE_S = float(os.environ.get("JAXSUSP_BENCH_IDLE_S", "120"))  # see _Watch
+
+
+class _Watch:
+    """Ends the process with a message when a compiled call waits while the process does no
+    work: less than 1 % of one core over ``IDLE_S`` seconds. That is a hang, not a slow run:
+    a ``vmap`` over 1024 designs of the five-link sweep has been seen never to return with
+    every XLA:CPU thread waiting for work (docs/limitations.md). The figures printed so far
+    stay on the screen; exit code 3."""
+
+    def __init__(self, what: str):
+        self.what = what
+        self.done = threading.Event()
+
+    def __enter__(self):
+        threading.Thread(target=self._watch, daemon=True).start()
+        return self
+
+    def __exit__(self, *exc):
+        self.done.set()
+
+    def _watch(self):
+        step = max(IDLE_S / 12, 0.05)
+        samples = [(time.perf_counter(), time.process_time())]
+        start = samples[0][0]
+        while not self.done.wait(step):
+            samples.append((time.perf_counter(), time.process_time()))
+            t1, c1 = samples[-1]
+            while len(samples) > 2 and t1 - samples[1][0] >= IDLE_S:  # oldest >= IDLE_S back
+                samples.pop(0)
+            t0, c0 = samples[0]
+            if t1 - start >= IDLE_S and c1 - c0 < 0.01 * (t1 - t0):
+                print(
+                    f"benchmarks: {self.what}: the compiled call has not returned and the "
+                    f"process has been idle for {t1 - t0:.0f} s (CPU {c1 - c0:.2f} s): a hang "
+                    "in XLA's CPU runtime, not a slow run (see docs/limitations.md). Rerun "
+                    "without this batch size, e.g. --batches 1 16 256.",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                os._exit(3)
+
+
+def run_time(compiled, *args, min_time=1.0, max_reps=5, what="a compiled call"):
     """Median wall time of a compiled call (at least one call, more while under min_time),
     and the last output; after one untimed call (a fresh executable's first call also pays
     for setting it up: the five-link's one-sweep figure read 654 op/s without it, 1,094 with
-    it)."""
-    jax.block_until_ready(compiled(*args))
-    times = []
-    while True:
-        t = time.perf_counter()
-        out = jax.block_until_ready(compiled(*args))
-        times.append(time.perf_counter() - t)
-        if len(times) >= max_reps or sum(times) >= min_time:
-            return statistics.median(times), out
+    it). A call that hangs ends the run with a message (:class:`_Watch`)."""
+    with _Watch(what):
+        jax.block_until_ready(compiled(*args))
+        times = []
+        while True:
+            t = time.perf_counter()
+            out = jax.block_until_ready(compiled(*args))
+            times.append(time.perf_counter() - t)
+            if len(times) >= max_reps or sum(times) >= min_time:
+                return statistics.median(times), out
 
 
 def travel_case(n: int, travel: float = 50.0):
@@ -157,7 +202,7 @@ def bench_throughput(name, model, n_steps, batches, log, single=True) -> dict:
         batches_only(out, one, model, n_steps, batches, log, name)
         return out
     compiled, tr, co, mem = compile_fn(one, pts0)
-    t, res = run_time(compiled, pts0)
+    t, res = run_time(compiled, pts0, what=f"{name}: one sweep")
     ok = bool(np.all(res[2]))
     out["single"] = {
         "trace_s": tr,
@@ -185,7 +230,9 @@ def batches_only(out, one, model, n_steps, batches, log, name):
     for b in batches:
         pts = designs(model, b)
         compiled, tr, co, mem = compile_fn(jax.vmap(one), pts)
-        t, res = run_time(compiled, pts, min_time=0.5, max_reps=3)
+        t, res = run_time(
+            compiled, pts, min_time=0.5, max_reps=3, what=f"{name}: vmap over {b} designs"
+        )
         conv = float(np.mean(np.asarray(res[2], dtype=float)))  # not float32's mean of bools
         out["batches"][str(b)] = {
             "trace_s": tr,
@@ -208,7 +255,9 @@ def batches_only(out, one, model, n_steps, batches, log, name):
         bp = run.padded_size(b)
         pts_p = designs(model, bp)
         compiled, tr, co, mem = compile_fn(run.compiled, pts_p)
-        t, res = run_time(compiled, pts_p, min_time=0.5, max_reps=3)
+        t, res = run_time(
+            compiled, pts_p, min_time=0.5, max_reps=3, what=f"{name}: {b} designs split"
+        )
         conv = float(np.mean(np.asarray(res[2], dtype=float)))
         out["sharded"]["batches"][str(b)] = {
             "padded_to": bp,

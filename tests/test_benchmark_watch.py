@@ -1,0 +1,50 @@
+"""The benchmark runner ends a run whose compiled call hangs (the process idle while it waits)
+with a message and exit code 3, and leaves a slow but working call alone."""
+
+import subprocess
+import sys
+
+from conftest import ROOT
+
+PRELUDE = """
+import time
+import jax.numpy as jnp
+import benchmarks.run as r
+r.IDLE_S = 0.6
+"""
+
+
+def _run(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", PRELUDE + code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_an_idle_wait_ends_the_run_with_a_message():
+    r = _run(
+        "r.run_time(lambda: (time.sleep(60), jnp.zeros(()))[1], what='five: vmap over 9 designs')\n"
+        "print('returned')\n"
+    )
+    assert r.returncode == 3, (r.returncode, r.stderr[-2000:])
+    assert "returned" not in r.stdout
+    assert "five: vmap over 9 designs: the compiled call has not returned" in r.stderr
+    assert "--batches" in r.stderr
+
+
+def test_a_busy_call_is_not_a_hang():
+    r = _run(
+        "def busy():\n"
+        "    t = time.process_time()\n"
+        "    while time.process_time() - t < 2.0:\n"
+        "        pass\n"
+        "    return jnp.ones(())\n"
+        "med, out = r.run_time(busy, max_reps=1, what='busy')\n"
+        "print('returned', float(out), med > 1.9)\n"
+    )
+    assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+    assert "returned 1.0 True" in r.stdout
+    assert "has not returned" not in r.stderr
