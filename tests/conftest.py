@@ -52,8 +52,9 @@ _device_node = []  # the controller's worker with DEVICES devices (at most one, 
 # - XLA:CPU's legacy elemental emitters instead of its MLIR fusion emitters: 0.63x the CPU
 #   time of the compile (tests/test_eq10_15.py paired with the default, 0.70x wall; peak
 #   memory lower);
-# - LLVM's optimisation level 0 on top: test_eq10_15.py 0.70x / 0.82x wall (two pairs),
-#   test_roll_vertical_force.py 0.77x; the fast subset the same (99 s against 103 s).
+# - XLA's backend optimisation level 0 on top (LLVM's code generation unoptimised):
+#   test_eq10_15.py 0.70x / 0.82x wall (two pairs), test_roll_vertical_force.py 0.77x; the
+#   fast subset the same (99 s against 103 s).
 # Same results to rounding (IEEE operations either way; every test's tolerance holds), slower
 # runs of the compiled code (the five-link sweep 2.8x), which the tests hardly do. Only
 # where this jaxlib knows the flags (an unknown XLA flag aborts the process): one probe per
