@@ -55,6 +55,7 @@ from jaxsusp import _equilibrium as E  # noqa: E402
 from jaxsusp._compliance import _dof_rows, compliance_matrix  # noqa: E402
 from jaxsusp._continuation import RAMP_STEPS, continuation  # noqa: E402
 from jaxsusp._sparse import n_colours  # noqa: E402
+from jaxsusp._xla import compiler_options  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = ("double_wishbone", "macpherson", "multilink_front")
@@ -85,14 +86,20 @@ def machine() -> dict:
         "python": platform.python_version(),
         "jax": jax.__version__,
         "device": str(jax.devices()[0]),
+        "compiler_options": compiler_options(),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
     }
 
 
 def compile_fn(fn, *args):
-    """Trace+lower and compile apart; return (compiled, trace_s, compile_s, xla_mib)."""
+    """Trace+lower and compile apart; return (compiled, trace_s, compile_s, xla_mib). With
+    jaxsusp's compiler options, as its own compiled functions (``jaxsusp.compiler_options``);
+    a function that is compiled already (``jax.jit``'s, e.g. ``batched``'s) with its own."""
     t0 = time.perf_counter()
-    lowered = jax.jit(fn).lower(*args)
+    jitted = (
+        fn if hasattr(fn, "lower") else jax.jit(fn, compiler_options=compiler_options() or None)
+    )
+    lowered = jitted.lower(*args)
     t1 = time.perf_counter()
     compiled = lowered.compile()
     t2 = time.perf_counter()

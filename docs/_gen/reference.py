@@ -70,6 +70,7 @@ PIPELINE = (
     "_view",
     "_config",
     "_precision",
+    "_xla",
     "_plausibility",
     "_chrono",
 )

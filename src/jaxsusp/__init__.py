@@ -29,6 +29,7 @@ _API = {
     "characteristics": "._characteristics",
     "ChronoWarning": "._chrono",
     "compliance_matrix": "._compliance",
+    "compiler_options": "._xla",
     "mirrored": "._compliance",
     "ConfigError": "._config",
     "InputError": "._config",
@@ -122,6 +123,7 @@ if TYPE_CHECKING:
     from ._view import animate_views as animate_views
     from ._view import axle_geometry as axle_geometry
     from ._view import view_figure as view_figure
+    from ._xla import compiler_options as compiler_options
     from .templates import TEMPLATES as TEMPLATES
     from .templates import load as load
     from .templates import load_loadcases as load_loadcases

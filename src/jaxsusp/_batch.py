@@ -23,6 +23,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._xla import plain_jit
+
 
 def batched(fn: Callable, *, chunk: int = 16, devices: Sequence | None = None) -> Callable:
     """``fn`` mapped over the leading axis of its one (pytree) argument, like
@@ -62,7 +64,7 @@ def batched(fn: Callable, *, chunk: int = 16, devices: Sequence | None = None) -
         body = jax.shard_map(per_device, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
     else:
         body = per_device
-    compiled = jax.jit(body)
+    compiled = plain_jit(body)
     step = chunk * len(devs)
 
     def run(x):

@@ -34,7 +34,6 @@ the line from the top mount to the lower ball joint, whatever the loads.
 Toe and camber come from the wheel's spin axis.
 """
 
-import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -44,6 +43,7 @@ from ._kc import axle_kc, locked_twist, side_kc, toe_camber, vehicle
 from ._model import Model
 from ._outputs import BY_KEY, model_keys
 from ._units import DEG, MM, RAD2DEG
+from ._xla import jit
 
 
 def steering_axis_values(
@@ -138,7 +138,7 @@ def spin_axis(model: Model, state: State, i: int) -> Float[Array, "3"]:
     return s
 
 
-@eqx.filter_jit
+@jit
 def characteristics(
     model: Model,
     state: State,

@@ -34,6 +34,7 @@ from ._linalg import solve
 from ._model import CHASSIS, CoilSpring, Distance, Model, world_point
 from ._reduced import tree_of
 from ._solver import Factors, local_solve
+from ._xla import jit
 
 
 def _dof_rows(model: Model):
@@ -209,7 +210,7 @@ def tangent(model: Model, state: State) -> Float[Array, "n n"]:
     return J[:m, :m]
 
 
-@eqx.filter_jit
+@jit
 def compliance_matrix(
     model: Model, state: State, spring_locks: bool = False
 ) -> Float[Array, "18 18"] | Float[Array, "24 24"]:

@@ -49,6 +49,7 @@ from ._loadcases import ROLL, LoadCase, unsteered_problem
 from ._model import Model
 from ._precision import require_float64
 from ._units import DEG, MM
+from ._xla import jit
 
 RAMP_STEPS = 5  # continuation steps from design to the first point of a sweep
 
@@ -166,7 +167,7 @@ def _is_array(x):
     return eqx.is_array(x)
 
 
-@eqx.filter_jit
+@jit
 def _kernel(
     model: Model,
     drivers: Drivers,

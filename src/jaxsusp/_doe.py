@@ -38,6 +38,7 @@ import numpy as np
 from ._config import ConfigError, Section
 from ._equilibrium import RESOLVABLE_RATE
 from ._files import replacing, save_npz, sha256, write_json
+from ._xla import plain_jit
 
 METHODS = ("sobol", "lhs", "random")
 FORMATS = ("csv", "parquet")
@@ -224,7 +225,7 @@ class Evaluator:
                 out_specs=PartitionSpec("samples"),
                 check_vma=False,
             )
-            _COMPILED[key] = jax.jit(fn)
+            _COMPILED[key] = plain_jit(fn)
         self._fn = _COMPILED[key]
 
     def __call__(self, z) -> dict:
@@ -264,7 +265,7 @@ def unsharded(problem, z, curves: bool = False, plain: bool = False) -> dict:
             one = eqx.combine(data, static)
             return jax.vmap(lambda zi: _sample(one, curves, plain, zi, p))(z)
 
-        _COMPILED[key] = jax.jit(batch)
+        _COMPILED[key] = plain_jit(batch)
     return _host(_COMPILED[key](data, jnp.asarray(z, float), problem.params))
 
 

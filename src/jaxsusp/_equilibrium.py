@@ -90,6 +90,7 @@ from ._solver import (
     solution_factors,
 )
 from ._units import DEG, MM
+from ._xla import jit
 
 K0 = 1e5  # N/m, multiplier scale
 F0 = K0 * 1.0  # N, force scale of the residual rows
@@ -500,7 +501,7 @@ def _newton_jacobian(y, args):
     return solve_jacobian(model, ref, drivers, loads)(y)
 
 
-@eqx.filter_jit
+@jit
 def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers=True, fresh=None):
     """The equilibrium from `init` (or design), and the factors of the solver's Jacobian at
     it in its local coordinates. `factors`: a previous solution's, for the first step (the

@@ -38,6 +38,7 @@ from ._config import ConfigError, Section
 from ._continuation import continuation
 from ._files import replacing
 from ._loadcases import stacked, unsteered_problem
+from ._xla import jit, plain_jit
 
 if TYPE_CHECKING:
     from ._design import Design
@@ -211,13 +212,13 @@ _OPTIONS: dict = {}
 _TAGS: frozenset = frozenset()
 
 
-@eqx.filter_jit
+@jit
 def _init(slv, problem, z):
     f_struct, aux_struct = jax.eval_shape(lambda: _fn(z, problem))
     return slv.init(_fn, z, problem, _OPTIONS, f_struct, aux_struct, _TAGS)
 
 
-@eqx.filter_jit
+@jit
 def _step(slv, problem, z, state):
     z, state, aux = slv.step(_fn, z, problem, _OPTIONS, state, _TAGS)
     done, result = slv.terminate(_fn, z, problem, _OPTIONS, state, _TAGS)
@@ -230,14 +231,14 @@ def _step(slv, problem, z, state):
     return z, state, aux, info
 
 
-@eqx.filter_jit
+@jit
 def _jacobian(state):
     """The Jacobian of the residuals at the last accepted point, from the solver's own
     linearisation (no second trace of the sweeps)."""
     return state.f_info.jac.as_matrix()
 
 
-@eqx.filter_jit
+@jit
 def _evaluate(problem, z):
     return _fn(z, problem)
 
@@ -376,7 +377,7 @@ class Fitter:
         return {**state, "aux": aux, "residual": r, "J": J}
 
 
-@eqx.filter_jit
+@jit
 def _jacobian_at(problem, z):
     # Forward mode: one tangent per parameter through the implicit adjoint of every solve.
     return jax.jacfwd(lambda z: _fn(z, problem)[0])(z)
@@ -623,7 +624,7 @@ def simulate(model, kc, *, seed: int | None = 0) -> dict:
     cases = tuple(t.case for t in kc.tests)
     P = max(c.n for c in cases)
     d, lo, base = stacked(cases, P)
-    res = jax.jit(lambda m, d, lo, b: continuation(m, d, lo, b, 64, multipliers=False))(
+    res = plain_jit(lambda m, d, lo, b: continuation(m, d, lo, b, 64, multipliers=False))(
         model, d, lo, base
     )
     rng = np.random.default_rng(seed)

@@ -32,6 +32,7 @@ from ._loadcase_config import loadcases_from_config, parse_case
 from ._loadcases import stacked, unsteered_problem
 from ._model import Bushing, batch_deflection, extended
 from ._outputs import AXLE_KEYS, AXLE_ONLY, BY_KEY, RACK_KEYS, SIDE_KEYS, STEERED_ONLY
+from ._xla import jit
 
 if TYPE_CHECKING:
     from ._design import Design
@@ -519,12 +520,12 @@ def _objective(problem, z, params):
     return problem.objective(z, params)
 
 
-@eqx.filter_jit
+@jit
 def _VALUE_AND_GRAD(problem, z, params):
     return jax.value_and_grad(lambda z: _objective(problem, z, params), has_aux=True)(z)
 
 
-_VALUE = eqx.filter_jit(_objective)
+_VALUE = jit(_objective)
 
 
 def assembly_failure(problem: Problem, aux) -> str | None:

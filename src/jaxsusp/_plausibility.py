@@ -26,7 +26,6 @@ import dataclasses
 import math
 import warnings
 
-import equinox as eqx
 import numpy as np
 
 from ._config import ConfigError, Section
@@ -42,6 +41,7 @@ from ._model import (
     Stop,
     TorsionBar,
 )
+from ._xla import jit
 
 
 class PlausibilityWarning(UserWarning):
@@ -270,7 +270,7 @@ def design_conditioning(model: Model, cfg: Section | None = None):
 # --------------------------------------------------------------------------- after a load case
 
 
-@eqx.filter_jit
+@jit
 def _element_motion(model: Model, poses):
     """Per step (leading axis of `poses`): the deflections of the bushings (steps, nb, 6;
     m, rad) and the lengths of the stops (steps, ns; m), in the order of ``model.elements``.

@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -30,6 +29,7 @@ from ._design import CENTRE_LINE, Design, parse_variables
 from ._loadcases import LoadCase
 from ._outputs import AXLE_KEYS, RACK_KEYS, SIDE_KEYS, STEERED_ONLY
 from ._parameters import AXES, CURVES, RATES, beam_entries, bushing_entries
+from ._xla import jit
 
 DEFAULT_VALUES = (
     "r_k_mm",
@@ -158,7 +158,7 @@ def _outputs(design: Design, keys: tuple, side: str, x, arrays):
 
 # One compilation per design structure (its arrays are data), value set, side and step count
 # (the load case itself is data, so a travel and a braking sweep share it).
-@eqx.filter_jit
+@jit
 def _jacobian(design, keys, side, x, arrays):
     return jax.jacfwd(lambda x: _outputs(design, keys, side, x, arrays), has_aux=True)(x)
 
