@@ -19,16 +19,47 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
-# No persistent XLA cache in the tests, for this process or the CLI subprocesses it starts: in
-# a long test process, writing some executables to the cache has crashed jaxlib (a segfault in
-# put_executable_and_time), and CI starts cold anyway. JAXSUSP_TEST_CACHE=DIR turns it on for
-# quicker local reruns.
+# One persistent XLA cache per run, shared by the controller, the workers and every process
+# they start (the commands, the notebooks, the guides' Python): what one of them compiled,
+# another loads instead of compiling it again (a test worker that drops its compiled
+# functions, below, too). The controller makes it in a temporary folder, passes it on in the
+# environment (JAX reads JAX_COMPILATION_CACHE_DIR itself) and removes it at the end;
+# JAXSUSP_TEST_CACHE=DIR keeps one across runs, JAXSUSP_TEST_CACHE=off runs without (as the
+# suite did until 2026-12-21: a cache write once crashed jaxlib late in a long test process,
+# at the time the processes also ran into the memory-mapping cap described below). A test
+# that needs a cold process sets COLD (its environment) for it.
+COLD = {"JAXSUSP_NO_CACHE": "1", "JAX_ENABLE_COMPILATION_CACHE": "false"}
 CACHE = os.environ.get("JAXSUSP_TEST_CACHE")
-if CACHE:
+_OWN_CACHE = None
+if CACHE is None and "PYTEST_XDIST_WORKER" not in os.environ:
+    import tempfile
+
+    CACHE = _OWN_CACHE = tempfile.mkdtemp(prefix="jaxsusp-test-xla-")
+    os.environ["JAXSUSP_TEST_CACHE"] = CACHE  # the workers inherit it
+if CACHE and CACHE != "off":
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = CACHE
+    os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "1"
     jax.config.update("jax_compilation_cache_dir", CACHE)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 else:
-    os.environ["JAXSUSP_NO_CACHE"] = "1"
+    os.environ.update(COLD)
+
+# What the cache saved, per process of the suite (not its subprocesses): hits and XLA seconds.
+_SAVED = {"hits": 0, "seconds": 0.0}
+
+
+def _on_event(event, **kwargs):
+    if event == "/jax/compilation_cache/cache_hits":
+        _SAVED["hits"] += 1
+
+
+def _on_duration(event, duration, **kwargs):
+    if event == "/jax/compilation_cache/compile_time_saved_sec":
+        _SAVED["seconds"] += duration
+
+
+jax.monitoring.register_event_listener(_on_event)
+jax.monitoring.register_event_duration_secs_listener(_on_duration)
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -111,6 +142,10 @@ def pytest_configure_node(node):
 def pytest_testnodedown(node, error):
     if node in _device_node:  # its replacement (configured after this) gets the devices
         _device_node.remove(node)
+    saved = getattr(node, "workeroutput", {}).get("jaxsusp_cache_saved")
+    if saved:  # what the XLA cache saved in that worker (pytest_terminal_summary)
+        _SAVED["hits"] += saved["hits"]
+        _SAVED["seconds"] += saved["seconds"]
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -246,12 +281,26 @@ def _crashes_recovered() -> bool:
 
 def pytest_sessionfinish(session, exitstatus):
     if hasattr(session.config, "workerinput"):
+        session.config.workeroutput["jaxsusp_cache_saved"] = dict(_SAVED)
         return
     if exitstatus == pytest.ExitCode.TESTS_FAILED and _crashes_recovered():
         session.exitstatus = pytest.ExitCode.OK
 
 
+def pytest_unconfigure(config):
+    if _OWN_CACHE and not hasattr(config, "workerinput"):
+        import shutil
+
+        shutil.rmtree(_OWN_CACHE, ignore_errors=True)
+
+
 def pytest_terminal_summary(terminalreporter):
+    if CACHE and CACHE != "off":
+        terminalreporter.write_line(
+            f"XLA cache: {_SAVED['hits']} compilations loaded instead of compiled, "
+            f"{_SAVED['seconds']:.0f} s of XLA's compile saved in the test processes "
+            "(their subprocesses not counted)"
+        )
     if _CRASHED:
         terminalreporter.write_sep("=", "tests whose worker crashed inside XLA's compilation")
         for nodeid in sorted(_CRASHED):

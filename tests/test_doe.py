@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import CONFIGS
+from conftest import COLD, CONFIGS
 from jaxsusp import ConfigError, _doe
 from jaxsusp._linalg import lu_factor, lu_solve
 from jaxsusp._objective import load_problem
@@ -383,7 +383,7 @@ def test_two_processes_write_the_rows_of_one(config, setup, tmp_path):
     with socket.socket() as sock:  # a free port for the coordinator
         sock.bind(("localhost", 0))
         port = sock.getsockname()[1]
-    env = {**os.environ, "JAXSUSP_NO_CACHE": "1"}
+    env = {**os.environ, **COLD}
     env["XLA_FLAGS"] = " ".join(
         f for f in env.get("XLA_FLAGS", "").split() if "device_count" not in f
     )
@@ -419,7 +419,7 @@ def test_two_processes_write_the_rows_of_one(config, setup, tmp_path):
 def test_cli_bad_input_is_one_line(config, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(config.read_text() + '\n[doe]\nsamples = 64\nmethod = "halton"\n')
-    env = {**os.environ, "JAXSUSP_NO_CACHE": "1"}
+    env = {**os.environ, **COLD}
     for args, expect in (
         ([str(bad)], "[doe] method: expected one of 'sobol', 'lhs', 'random'"),
         ([str(config), "--samples", "0", "--cpu-devices", "3"], "--samples must be >= 1"),

@@ -15,14 +15,14 @@ import time
 import pytest
 
 import jaxsusp
-from conftest import CONFIGS, ROOT
+from conftest import COLD, CONFIGS, ROOT
 from helpers import run_cli
 
 DW = CONFIGS / "double_wishbone.toml"
 
 
 def _start(args, cwd):
-    env = {**os.environ, "JAXSUSP_NO_CACHE": "1", "PYTHONUNBUFFERED": "1"}
+    env = {**os.environ, **COLD, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
         [sys.executable, "-m", *map(str, args)],
         cwd=cwd,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import jaxsusp
-from conftest import CONFIGS
+from conftest import COLD, CONFIGS
 from jaxsusp._objective import load_problem
 from jaxsusp._optimize import Optimizer, Settings, load_checkpoint, save_checkpoint
 
@@ -373,7 +373,7 @@ def test_cli_bad_config_is_one_line(tmp_path):
         capture_output=True,
         text=True,
         cwd=tmp_path,
-        env={**os.environ, "JAXSUSP_NO_CACHE": "1"},
+        env={**os.environ, **COLD},
     )
     assert r.returncode == 2
     assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1
