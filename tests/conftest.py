@@ -20,27 +20,48 @@ import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 # One persistent XLA cache per run, shared by the controller, the workers and every process
-# they start (the commands, the notebooks, the guides' Python): what one of them compiled,
-# another loads instead of compiling it again (a test worker that drops its compiled
-# functions, below, too). The controller makes it in a temporary folder, passes it on in the
-# environment (JAX reads JAX_COMPILATION_CACHE_DIR itself) and removes it at the end;
-# JAXSUSP_TEST_CACHE=DIR keeps one across runs, JAXSUSP_TEST_CACHE=off runs without (as the
-# suite did until 2026-12-21: a cache write once crashed jaxlib late in a long test process,
-# at the time the processes also ran into the memory-mapping cap described below). A test
+# they start (the commands, the notebooks): what one of them compiled, another loads instead
+# of compiling it again (a test worker that drops its compiled functions, below, too). The
+# controller makes it in a temporary folder, passes it on in the environment (JAX reads
+# JAX_COMPILATION_CACHE_DIR itself) and removes it at the end (and any left by a run that was
+# killed, after a day); JAXSUSP_TEST_CACHE=DIR keeps one across runs, JAXSUSP_TEST_CACHE=off
+# runs without (as the suite did until 2026-12-21: a cache write once crashed jaxlib late in
+# a long test process, at the time the processes also ran into the memory-mapping cap
+# described below). A size limit turns on JAX's file lock (the filelock package): without
+# it, JAX writes an entry in place, and a second process could read it half-written. A test
 # that needs a cold process sets COLD (its environment) for it.
 COLD = {"JAXSUSP_NO_CACHE": "1", "JAX_ENABLE_COMPILATION_CACHE": "false"}
+CACHE_ENV = (
+    "JAXSUSP_TEST_CACHE",
+    "JAX_COMPILATION_CACHE_DIR",
+    "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS",
+    "JAX_COMPILATION_CACHE_MAX_SIZE",
+)
+_ENV_BEFORE = {k: os.environ.get(k) for k in CACHE_ENV}
 CACHE = os.environ.get("JAXSUSP_TEST_CACHE")
 _OWN_CACHE = None
 if CACHE is None and "PYTEST_XDIST_WORKER" not in os.environ:
+    import shutil
     import tempfile
+    import time
 
+    for old in Path(tempfile.gettempdir()).glob("jaxsusp-test-xla-*"):
+        try:
+            if time.time() - old.stat().st_mtime > 86_400:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
     CACHE = _OWN_CACHE = tempfile.mkdtemp(prefix="jaxsusp-test-xla-")
     os.environ["JAXSUSP_TEST_CACHE"] = CACHE  # the workers inherit it
 if CACHE and CACHE != "off":
+    CACHE = os.path.abspath(CACHE)  # the tests' subprocesses run in other folders
+    os.environ["JAXSUSP_TEST_CACHE"] = CACHE
     os.environ["JAX_COMPILATION_CACHE_DIR"] = CACHE
     os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "1"
+    os.environ["JAX_COMPILATION_CACHE_MAX_SIZE"] = str(16 * 2**30)
     jax.config.update("jax_compilation_cache_dir", CACHE)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    jax.config.update("jax_compilation_cache_max_size", 16 * 2**30)
 else:
     os.environ.update(COLD)
 
@@ -95,6 +116,7 @@ FAST_COMPILE = ("--xla_cpu_use_fusion_emitters=false", "--xla_backend_optimizati
 
 def _fast_compile_flags() -> list:
     if os.environ.get("JAXSUSP_TEST_XLA_DEFAULTS"):
+        os.environ["JAXSUSP_XLA_DEFAULTS"] = "1"  # nor jaxsusp's own options (jaxsusp._xla)
         return []
     known = os.environ.get("JAXSUSP_TEST_FAST_COMPILE")
     if known is None:
@@ -292,14 +314,19 @@ def pytest_unconfigure(config):
         import shutil
 
         shutil.rmtree(_OWN_CACHE, ignore_errors=True)
+        for k, v in _ENV_BEFORE.items():  # a later pytest.main() in this process starts anew
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def pytest_terminal_summary(terminalreporter):
     if CACHE and CACHE != "off":
         terminalreporter.write_line(
             f"XLA cache: {_SAVED['hits']} compilations loaded instead of compiled, "
-            f"{_SAVED['seconds']:.0f} s of XLA's compile saved in the test processes "
-            "(their subprocesses not counted)"
+            f"{_SAVED['seconds']:.0f} s of XLA's compile saved in the test processes that "
+            "finished (not counted: their subprocesses, a worker that crashed)"
         )
     if _CRASHED:
         terminalreporter.write_sep("=", "tests whose worker crashed inside XLA's compilation")

@@ -26,6 +26,7 @@ import optax
 
 from ._config import Section
 from ._files import replacing
+from ._xla import plain_jit
 
 METHODS = ("lbfgs", "adam")
 SETTINGS_KEYS = (
@@ -122,7 +123,7 @@ class Optimizer:
             self.tx = optax.scale_by_lbfgs(memory_size=settings.memory)
         else:
             self.tx = optax.scale_by_adam()
-        self._update = jax.jit(self.tx.update)
+        self._update = plain_jit(self.tx.update)
 
     def evaluate(self, z):
         (f, aux), g = self.problem.value_and_grad(z)
