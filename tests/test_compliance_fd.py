@@ -154,7 +154,9 @@ def test_spring_lock_columns_match_finite_differences(case):
 
     name, model, state, C, _ = case
     Cx = np.asarray(jaxsusp.compliance_matrix(model, state, spring_locks=True))
-    np.testing.assert_array_equal(Cx[:18, :18], C)
+    # The same matrix, from another compiled program: equal to rounding (bitwise on Zen 4,
+    # 5e-15 relative on Zen 5, where XLA picks other vector code).
+    np.testing.assert_allclose(Cx[:18, :18], C, rtol=0, atol=1e-13 * np.max(np.abs(C)))
     drivers = Drivers(
         state.drivers.wheel_travel,
         state.phi_sw / DEG,
