@@ -70,6 +70,32 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def rss_mib() -> float | None:
+    """The process's resident memory now (Linux ``/proc``; ``None`` elsewhere)."""
+    try:
+        resident = int(Path("/proc/self/statm").read_text().split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return resident * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+REPEATS = 30  # calls of one compiled batch for the memory-growth figure
+
+
+def memory_growth(compiled, args, what: str) -> dict:
+    """Resident memory over ``REPEATS`` more calls of a compiled function that has run
+    before: a leak (results or buffers kept per call) shows as growth; the first of these
+    calls is the reference, so allocator warm-up is not counted."""
+    with _Watch(what):
+        seen = []
+        for _ in range(REPEATS):
+            jax.block_until_ready(compiled(*args))
+            seen.append(rss_mib())
+    if seen[0] is None:
+        return {"calls": REPEATS, "rss_mib": None, "growth_mib": None}
+    return {"calls": REPEATS, "rss_mib": seen, "growth_mib": seen[-1] - seen[0]}
+
+
 def machine() -> dict:
     cpu = platform.processor() or platform.machine()
     try:
@@ -118,9 +144,11 @@ IDLE_S = float(os.environ.get("JAXSUSP_BENCH_IDLE_S", "120"))  # see _Watch
 class _Watch:
     """Ends the process with a message when a compiled call waits while the process does no
     work: less than 1 % of one core over ``IDLE_S`` seconds. That is a hang, not a slow run:
-    a ``vmap`` over 1024 designs of the five-link sweep has been seen never to return with
-    every XLA:CPU thread waiting for work (docs/limitations.md). The figures printed so far
-    stay on the screen; exit code 3."""
+    a ``vmap`` over 1024 designs of the five-link sweep used to never return, both threads of
+    XLA's pool waiting inside one batched LAPACK LU each (jaxlib 0.10.2 splits a batched LU
+    over that pool and waits for the pieces; the locked spring lengths' 2 x 2 solve, fixed
+    2026-12-24, docs/limitations.md). The guard stays for any other such call. The figures
+    printed so far stay on the screen; exit code 3."""
 
     def __init__(self, what: str):
         self.what = what
@@ -241,6 +269,17 @@ def batches_only(out, one, model, n_steps, batches, log, name):
             compiled, pts, min_time=0.5, max_reps=3, what=f"{name}: vmap over {b} designs"
         )
         conv = float(np.mean(np.asarray(res[2], dtype=float)))  # not float32's mean of bools
+        if b == min(batches, key=lambda k: abs(k - 16)):  # a batch that runs in well under 1 s
+            out["memory"] = {"designs": b, **memory_growth(compiled, (pts,), f"{name}: memory")}
+            g = out["memory"]["growth_mib"]
+            log(
+                f"  {name}: vmap over {b} designs called {REPEATS} more times: resident memory "
+                + (
+                    "not measured here"
+                    if g is None
+                    else f"{g:+.1f} MiB from the first call to the last"
+                )
+            )
         out["batches"][str(b)] = {
             "trace_s": tr,
             "compile_s": co,
@@ -573,11 +612,17 @@ def main(argv=None) -> int:
             f"{name}: {r['unknowns']} unknowns (reduced coordinates; {r['unknowns_full']} in the "
             f"full formulation, whose Jacobian takes {r['jacobian_colours']} directions)"
         )
+        # Resident memory after each part: what the run holds as it goes (its compiled
+        # functions), beside the growth over repeated calls of one of them (throughput).
+        r["rss_mib_after"] = {}
         r["throughput"] = bench_throughput(name, model, steps, batches, log, single=not small)
+        r["rss_mib_after"]["throughput"] = rss_mib()
         if not small:
             r["compliance"] = bench_compliance(name, model, steps, log)
+            r["rss_mib_after"]["compliance"] = rss_mib()
         if not (small or a.no_gradient):
             r["gradient"] = bench_gradient(name, model, steps, 6, log)
+            r["rss_mib_after"]["gradient"] = rss_mib()
         r["baseline"] = bench_baseline(
             name,
             model,
@@ -598,6 +643,7 @@ def main(argv=None) -> int:
             r["ratios"]["single_sweep_over_api_loop"] = single / base["api_points_per_s"]
         if "eager_points_per_s" in base:
             r["ratios"]["batched_over_eager"] = best / base["eager_points_per_s"]
+        r["rss_mib_after"]["baseline"] = rss_mib()
         results["templates"][name] = r
         jax.clear_caches()
     results["total_s"] = time.perf_counter() - t_all

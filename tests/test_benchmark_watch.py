@@ -48,3 +48,22 @@ def test_a_busy_call_is_not_a_hang():
     assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
     assert "returned 1.0 True" in r.stdout
     assert "has not returned" not in r.stderr
+
+
+def test_memory_growth_shows_a_leak_and_no_growth_without_one():
+    # A call that keeps 8 MiB per call grows by about 8 MiB x 29 calls; one that keeps
+    # nothing stays within a few MiB.
+    r = _run(
+        "import numpy as np\n"
+        "kept = []\n"
+        "def leaky():\n"
+        "    kept.append(np.ones(2**20))\n"
+        "    return jnp.zeros(())\n"
+        "grew = r.memory_growth(leaky, (), 'leaky')['growth_mib']\n"
+        "flat = r.memory_growth(lambda: jnp.zeros(()), (), 'flat')['growth_mib']\n"
+        "print('growth', grew, flat)\n"
+    )
+    assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+    grew, flat = map(float, r.stdout.split("growth", 1)[1].split())
+    assert 200 < grew < 260, grew
+    assert abs(flat) < 4, flat

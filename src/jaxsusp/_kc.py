@@ -111,7 +111,10 @@ def locked_twist(Cx: Float[Array, "24 24"]) -> Float[Array, "6"]:
     both spring lengths held: Adams/Car's "instant axis" steering motion. The lock forces
     ``lam`` solve ``Cx[locks, 13] + Cx[locks, locks] lam = 0``."""
     lock = slice(18, 20)
-    lam = -jnp.linalg.solve(Cx[lock, lock], Cx[lock, 13])
+    # `solve`, not `jnp.linalg.solve`: batched (a sweep's steps, a `vmap` over designs) the
+    # latter is jaxlib's LAPACK LU, which splits the batch over XLA's thread pool and can
+    # hang the process (jaxsusp._linalg); a 2 x 2 system is eliminated in plain JAX.
+    lam = -solve(Cx[lock, lock], Cx[lock, 13])
     return Cx[:6, 13] + Cx[:6, lock] @ lam
 
 

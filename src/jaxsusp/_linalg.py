@@ -7,7 +7,12 @@ every pool thread can end up waiting so, and the process hangs (seen with jax 0.
 cores and 2 or 4 devices). So the solver's factorisation (:func:`factor`) is one LAPACK LU
 per matrix in a loop, and its solves (:func:`factor_solve`) are forward and back substitution
 in plain JAX (``lax.fori_loop``): the solver's sweeps can be sharded over several CPU devices,
-one per core. With ``plain=True`` (a model's ``linalg = "plain"``, passed by the callers) the
+one per core. Every small system elsewhere (the characteristic values' 2 x 2 and 3 x 3
+solves, the locked spring lengths of the steer axis) goes through :func:`solve`, which
+eliminates it in plain JAX, never through ``jnp.linalg.solve``: batched over a sweep's steps
+and a `vmap`'s designs, that is one LAPACK LU of the whole batch, and a `vmap` over 1024
+five-link designs hung on it (2026-12-24; ``tests/test_solver.py`` checks that none is
+traced). With ``plain=True`` (a model's ``linalg = "plain"``, passed by the callers) the
 factorisation too is Gaussian elimination with partial pivoting written in JAX (no custom call
 at all, and the same arithmetic whatever the device count), as are the larger systems of
 :func:`solve`; otherwise those use the same mapped LU and substitution as the solver.
