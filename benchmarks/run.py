@@ -79,13 +79,15 @@ def rss_mib() -> float | None:
     return resident * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-REPEATS = 30  # calls of one compiled batch for the memory-growth figure
+REPEATS = 100  # calls of one compiled batch for the memory-growth figure
 
 
 def memory_growth(compiled, args, what: str) -> dict:
-    """Resident memory over ``REPEATS`` more calls of a compiled function that has run
-    before: a leak (results or buffers kept per call) shows as growth; the first of these
-    calls is the reference, so allocator warm-up is not counted."""
+    """Resident memory after each of ``REPEATS`` more calls of a compiled function that has
+    run before, and its growth over the second half of them: a leak (results or buffers kept
+    per call) grows linearly throughout, while the allocator settles within the first calls
+    (the five-link's 16-design batch: +17 MiB by call 20, +23 more by call 60, then flat to
+    within 0.1 MiB up to call 400; 2026-12-24)."""
     with _Watch(what):
         seen = []
         for _ in range(REPEATS):
@@ -93,7 +95,12 @@ def memory_growth(compiled, args, what: str) -> dict:
             seen.append(rss_mib())
     if seen[0] is None:
         return {"calls": REPEATS, "rss_mib": None, "growth_mib": None}
-    return {"calls": REPEATS, "rss_mib": seen, "growth_mib": seen[-1] - seen[0]}
+    return {
+        "calls": REPEATS,
+        "rss_mib": seen,
+        "growth_mib": seen[-1] - seen[REPEATS // 2 - 1],
+        "growth_from_first_mib": seen[-1] - seen[0],
+    }
 
 
 def machine() -> dict:
@@ -277,7 +284,8 @@ def batches_only(out, one, model, n_steps, batches, log, name):
                 + (
                     "not measured here"
                     if g is None
-                    else f"{g:+.1f} MiB from the first call to the last"
+                    else f"{g:+.1f} MiB over the second half of them "
+                    f"({out['memory']['growth_from_first_mib']:+.1f} MiB from the first)"
                 )
             )
         out["batches"][str(b)] = {

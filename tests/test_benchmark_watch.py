@@ -51,13 +51,13 @@ def test_a_busy_call_is_not_a_hang():
 
 
 def test_memory_growth_shows_a_leak_and_no_growth_without_one():
-    # A call that keeps 8 MiB per call grows by about 8 MiB x 29 calls; one that keeps
-    # nothing stays within a few MiB.
+    # A call that keeps 2 MiB per call grows by about 2 MiB x 50 calls over the second half
+    # of the 100; one that keeps nothing stays within a few MiB.
     r = _run(
         "import numpy as np\n"
         "kept = []\n"
         "def leaky():\n"
-        "    kept.append(np.ones(2**20))\n"
+        "    kept.append(np.ones(2**18))\n"
         "    return jnp.zeros(())\n"
         "grew = r.memory_growth(leaky, (), 'leaky')['growth_mib']\n"
         "flat = r.memory_growth(lambda: jnp.zeros(()), (), 'flat')['growth_mib']\n"
@@ -65,5 +65,5 @@ def test_memory_growth_shows_a_leak_and_no_growth_without_one():
     )
     assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
     grew, flat = map(float, r.stdout.split("growth", 1)[1].split())
-    assert 200 < grew < 260, grew
+    assert 90 < grew < 115, grew
     assert abs(flat) < 4, flat
