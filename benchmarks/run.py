@@ -80,14 +80,16 @@ def rss_mib() -> float | None:
 
 
 REPEATS = 100  # calls of one compiled batch for the memory-growth figure
+TAIL = 40  # the last calls, over which the growth is read
 
 
 def memory_growth(compiled, args, what: str) -> dict:
     """Resident memory after each of ``REPEATS`` more calls of a compiled function that has
-    run before, and its growth over the second half of them: a leak (results or buffers kept
-    per call) grows linearly throughout, while the allocator settles within the first calls
-    (the five-link's 16-design batch: +17 MiB by call 20, +23 more by call 60, then flat to
-    within 0.1 MiB up to call 400; 2026-12-24)."""
+    run before, and its growth over the last ``TAIL`` of them: a leak (results or buffers
+    kept per call) grows linearly throughout, while the allocator settles within the first
+    calls (the five-link's 16-design batch: +17 MiB by call 20, +23 more by call 60, then
+    flat to within 0.1 MiB up to call 400; 2026-12-24). About 0.3 s per call for the
+    five-link's 16 designs: 30 s of the run."""
     with _Watch(what):
         seen = []
         for _ in range(REPEATS):
@@ -98,7 +100,7 @@ def memory_growth(compiled, args, what: str) -> dict:
     return {
         "calls": REPEATS,
         "rss_mib": seen,
-        "growth_mib": seen[-1] - seen[REPEATS // 2 - 1],
+        "growth_mib": seen[-1] - seen[-TAIL - 1],
         "growth_from_first_mib": seen[-1] - seen[0],
     }
 
@@ -284,7 +286,7 @@ def batches_only(out, one, model, n_steps, batches, log, name):
                 + (
                     "not measured here"
                     if g is None
-                    else f"{g:+.1f} MiB over the second half of them "
+                    else f"{g:+.1f} MiB over the last {TAIL} of them "
                     f"({out['memory']['growth_from_first_mib']:+.1f} MiB from the first)"
                 )
             )

@@ -1,8 +1,12 @@
 """The benchmark runner ends a run whose compiled call hangs (the process idle while it waits)
-with a message and exit code 3, and leaves a slow but working call alone."""
+with a message and exit code 3, and leaves a slow but working call alone; its memory-growth
+figure shows a call that keeps memory and not one that does not."""
 
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 from conftest import ROOT
 
@@ -50,9 +54,10 @@ def test_a_busy_call_is_not_a_hang():
     assert "has not returned" not in r.stderr
 
 
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="resident memory: Linux /proc")
 def test_memory_growth_shows_a_leak_and_no_growth_without_one():
-    # A call that keeps 2 MiB per call grows by about 2 MiB x 50 calls over the second half
-    # of the 100; one that keeps nothing stays within a few MiB.
+    # A call that keeps 2 MiB per call grows by about 2 MiB x 40 calls over the last 40 of
+    # the 100; one that keeps nothing stays within a few MiB.
     r = _run(
         "import numpy as np\n"
         "kept = []\n"
@@ -65,5 +70,5 @@ def test_memory_growth_shows_a_leak_and_no_growth_without_one():
     )
     assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
     grew, flat = map(float, r.stdout.split("growth", 1)[1].split())
-    assert 90 < grew < 115, grew
+    assert 70 < grew < 95, grew
     assert abs(flat) < 4, flat

@@ -154,8 +154,8 @@ def test_spring_lock_columns_match_finite_differences(case):
 
     name, model, state, C, _ = case
     Cx = np.asarray(jaxsusp.compliance_matrix(model, state, spring_locks=True))
-    # The same matrix, from another compiled program: equal to rounding (bitwise on Zen 4,
-    # 5e-15 relative on Zen 5, where XLA picks other vector code).
+    # The same matrix, from another compiled program: equal to rounding (bitwise on Zen 4;
+    # on Zen 5, where XLA picks other vector code, up to 5e-15 of the entry itself).
     np.testing.assert_allclose(Cx[:18, :18], C, rtol=0, atol=1e-13 * np.max(np.abs(C)))
     drivers = Drivers(
         state.drivers.wheel_travel,

@@ -10,7 +10,12 @@
 - The dense solve of larger systems (``_linalg.solve``: LAPACK's LU mapped per matrix,
   substitution in plain JAX) equals numpy's, its first and second derivatives equal those
   of ``jnp.linalg.solve``, and a batch of them runs split over two CPU devices.
+- ``tied`` keeps every value and makes a tree batched under ``vmap``.
+- A ``vmap`` of a sweep, of the compliance matrix and of the characteristic values lowers to
+  no batched LAPACK call (one of those hung a ``vmap`` over 1024 designs).
 """
+
+import re
 
 import equinox as eqx
 import jax
@@ -245,35 +250,31 @@ def test_tied_keeps_values_and_follows_the_batch():
             jax.vmap(lambda v, k=k: tied(tree, v)[k], out_axes=None)(likes)
 
 
-# jaxlib's LAPACK custom calls that split a batch over XLA's thread pool (a batched operand:
-# more than the matrix's two dimensions) and can hang the process (jaxsusp._linalg).
-LAPACK_PRIMITIVES = {"lu", "triangular_solve", "cholesky", "eigh", "eig", "qr", "svd", "schur"}
+# jaxlib's LAPACK custom calls with a batched operand (more than the matrix's two
+# dimensions): jaxlib splits such a batch over XLA's thread pool and can hang the process
+# (jaxsusp._linalg). Read from the lowered program, which holds every solve, those that
+# lineax and optimistix build only when lowering included.
+_LAPACK_CALL = re.compile(r"stablehlo\.custom_call @(lapack_\w+)\(.*?:\s*\((tensor<[^>]*>)")
 
 
-def _batched_lapack(jaxpr, found=None):
-    found = [] if found is None else found
-    for e in jaxpr.eqns:
-        if e.primitive.name in LAPACK_PRIMITIVES and any(v.aval.ndim > 2 for v in e.invars):
-            tb = e.source_info.traceback
-            where = [f"{f.file_name.split('/')[-1]}:{f.line_num}" for f in tb.frames] if tb else []
-            found.append((e.primitive.name, str(e.invars[0].aval), where[:6]))
-        for p in e.params.values():
-            for sub in p if isinstance(p, (list, tuple)) else [p]:
-                inner = getattr(sub, "jaxpr", sub)
-                if hasattr(inner, "eqns"):
-                    _batched_lapack(inner, found)
-    return found
+def _batched_lapack(fn, *args, shapes=False):
+    lowered = jax.jit(fn).lower(*args)
+    found = []
+    for name, operand in _LAPACK_CALL.findall(lowered.as_text()):
+        if operand.count("x") > 2:  # tensor<16x41x2x2xf64>: four dimensions
+            found.append((name, operand))
+    return (found, lowered.out_info) if shapes else found
 
 
 @pytest.mark.slow
-def test_no_batched_lapack_call_in_batched_sweeps_and_gradients():
-    """A `vmap` over designs of a sweep and of the compliance matrix and characteristic
-    values at a state traces no batched LAPACK call: each is LAPACK one matrix at a time or
-    plain JAX. (Reverse mode solves with the solver's factors, by substitution in plain JAX:
-    `test_adjoint_solves_with_the_solvers_jacobian`; tracing a batched gradient here would
-    add 11 s.) A batched one hung the benchmark's `vmap` over 1024
-    five-link designs (the locked spring lengths' 2 x 2 solve, every step of every design in
-    one LAPACK LU that split over both pool threads, 2026-12-24)."""
+def test_no_batched_lapack_call_in_batched_sweeps():
+    """A `vmap` over designs of a sweep, and of the compliance matrix and characteristic
+    values at a state, lowers to no batched LAPACK call: each is LAPACK one matrix at a time
+    or plain JAX. (Reverse mode solves with the solver's factors by substitution in plain
+    JAX, `test_adjoint_solves_with_the_solvers_jacobian`; lowering a batched gradient here
+    would add about 15 s.) A batched one hung the benchmark's `vmap` over 1024 five-link
+    designs: the locked spring lengths' 2 x 2 solve, every step of every design in one
+    LAPACK LU that split over both pool threads (2026-12-24)."""
     model = jaxsusp.load(CONFIGS / "double_wishbone.toml")
     travel = jnp.linspace(-20.0, 20.0, 3)
     pts = {k: jnp.stack([v, v + 1e-4]) for k, v in model.points.items()}
@@ -283,11 +284,11 @@ def test_no_batched_lapack_call_in_batched_sweeps_and_gradients():
 
     def sweep(p):
         res = jaxsusp.sweep(moved(p), travel, throw=False)
-        return res.values["left"]["toe_deg"], res.C, res.states
+        return res.values, res.C, res.states  # every value: lowering drops the unused
 
-    jaxpr, (_, _, shapes) = jax.make_jaxpr(jax.vmap(sweep), return_shape=True)(pts)
-    found = {"vmap(sweep)": _batched_lapack(jaxpr.jaxpr)}
-    # Two designs' states at one step, as shapes (traced, not compiled).
+    found, (_, _, shapes) = _batched_lapack(jax.vmap(sweep), pts, shapes=True)
+    found = {"vmap(sweep)": found}
+    # Two designs' states at one step, as shapes (lowered, not compiled).
     states = jax.tree_util.tree_map(
         lambda x: jax.ShapeDtypeStruct(x.shape[:1] + x.shape[2:], x.dtype), shapes
     )
@@ -295,8 +296,8 @@ def test_no_batched_lapack_call_in_batched_sweeps_and_gradients():
         "vmap(compliance_matrix)": lambda s: jaxsusp.compliance_matrix(model, s),
         "vmap(characteristics)": lambda s: jaxsusp.characteristics(model, s),
     }.items():
-        found[what] = _batched_lapack(jax.make_jaxpr(jax.vmap(fn))(states).jaxpr)
+        found[what] = _batched_lapack(jax.vmap(fn), states)
     assert not any(found.values()), found
     # The check can fail: a batched LU is found where there is one.
     As = jnp.stack([jnp.eye(3), 2 * jnp.eye(3)])
-    assert _batched_lapack(jax.make_jaxpr(jax.vmap(jnp.linalg.solve))(As, As[:, 0]).jaxpr)
+    assert _batched_lapack(jax.vmap(jnp.linalg.solve), As, As[:, 0])

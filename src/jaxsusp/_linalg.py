@@ -12,7 +12,7 @@ solves, the locked spring lengths of the steer axis) goes through :func:`solve`,
 eliminates it in plain JAX, never through ``jnp.linalg.solve``: batched over a sweep's steps
 and a `vmap`'s designs, that is one LAPACK LU of the whole batch, and a `vmap` over 1024
 five-link designs hung on it (2026-12-24; ``tests/test_solver.py`` checks that none is
-traced). With ``plain=True`` (a model's ``linalg = "plain"``, passed by the callers) the
+lowered). With ``plain=True`` (a model's ``linalg = "plain"``, passed by the callers) the
 factorisation too is Gaussian elimination with partial pivoting written in JAX (no custom call
 at all, and the same arithmetic whatever the device count), as are the larger systems of
 :func:`solve`; otherwise those use the same mapped LU and substitution as the solver.
