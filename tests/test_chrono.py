@@ -40,10 +40,13 @@ from jaxsusp._chrono import read_json, strip_json
 from jaxsusp._equilibrium import diagnose
 from jaxsusp._model import Bushing, CoilSpring, Stop
 from jaxsusp.cli import convert
+from make_core_reference import CASES
 
 DATA = ROOT / "data" / "chrono"
-CASE = jaxsusp.loadcase("t", "parallel_travel", -50.0, 50.0, 5)
-DESIGN = 2  # the step at zero travel
+# The travel case of tests/test_core_reference.py (+-50 mm in 11 steps), which sweeps the same
+# files: the same programs, compiled once for both (the run's XLA cache).
+CASE = CASES["travel"]
+DESIGN = 5  # the step at zero travel
 
 SWEPT = [
     "generic_suspension_DoubleWishbone.json",
