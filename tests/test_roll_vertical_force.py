@@ -70,3 +70,46 @@ def test_roll_derivative_is_the_implicit_one(model):
     fd = (float(toe(at(k0 + h))) - float(toe(at(k0 - h)))) / (2 * h)
     assert float(d) == pytest.approx(fd, rel=1e-5)
     assert abs(fd) * k0 > 1e-4  # the toe at 4 deg of roll depends on the spring rate
+
+
+_TRACED = []  # the functions JAX traces, while a test listens (test_roll_in_pieces...)
+
+
+def _on_trace(event, duration, **kw):
+    if event == "/jax/core/compile/jaxpr_trace_duration" and _TRACED and _TRACED[0] == "on":
+        _TRACED.append(kw.get("fun_name"))
+
+
+jax.monitoring.register_event_duration_secs_listener(_on_trace)
+
+
+def test_roll_in_pieces_is_the_sweep_commands_one_compilation(model):
+    """With ``chunk`` (what the sweep command passes) the roll case's sweeps run in pieces of
+    that many steps, padded: the program every other load case of the command runs, traced
+    and compiled once (the roll case's own step count, its steps plus the base point, is not
+    traced). The result equals the unpieced one to the solver's tolerance: here the roll
+    case at every other step of CASE (2 deg apart) against CASE."""
+    travel = jaxsusp.loadcase("t", "parallel_travel", -50.0, 50.0, 21)
+    jaxsusp.run(model, travel, chunk=21)  # the 21-step piece, compiled here if not yet
+    coarse = jaxsusp.loadcase("roll", "roll_vertical_force", -4.0, 4.0, 5)
+    _TRACED[:] = ["on"]
+    try:
+        pieces = jaxsusp.run(model, coarse, chunk=21)
+    finally:
+        traced, _TRACED[:] = _TRACED[1:], []
+    assert "_kernel" not in " ".join(str(t) for t in traced), traced
+    whole = jaxsusp.run(model, CASE)
+    slopes = ("roll_caster_deg_per_deg", "bump_caster_deg_per_mm")  # other stencils
+    for group in ("left", "right", "axle"):
+        for key, v in whole.values[group].items():
+            if key not in slopes:
+                np.testing.assert_allclose(
+                    np.asarray(pieces.values[group][key]),
+                    np.asarray(v)[::2],
+                    rtol=1e-8,
+                    atol=1e-8,
+                    err_msg=f"{group}.{key}",
+                )
+    np.testing.assert_allclose(
+        np.asarray(pieces.C), np.asarray(whole.C)[::2], rtol=1e-8, atol=1e-14
+    )

@@ -370,7 +370,8 @@ def run(
     `throw`: raise :class:`EquilibriumError` naming the load case and the first failed step
     (outside ``jit``/``vmap``; inside, check ``result.converged``).
 
-    A ``roll_vertical_force`` case is solved by :func:`_run_roll` (`chunk` does not apply).
+    A ``roll_vertical_force`` case is solved by :func:`_run_roll`, each of its sweeps in
+    pieces of `chunk` steps too (its base point and its steps).
 
     `chunk`: solve in pieces of this many steps (outside ``jit``), each reached from design by
     the ramp and then continued step by step, and call ``progress(done, total)`` after each.
@@ -388,25 +389,12 @@ def run(
     if not model.steered and (why := unsteered_problem(case)) is not None:
         raise InputError(f"jaxsusp.run: load case {case.name!r}: {why}")
     if case.type == ROLL:
-        return _run_roll(model, case, max_steps, throw, progress)
+        return _run_roll(model, case, max_steps, throw, progress, chunk)
     drivers, loads, base = case.arrays()
     if chunk is None:
         res = continuation(model, drivers, loads, base, max_steps)
     else:
-        n = case.n
-        pieces = []
-        for a in range(0, n, chunk):
-            idx = np.minimum(np.arange(a, a + chunk), n - 1)
-            d, lo = jax.tree_util.tree_map(lambda x, i=idx: x[i], (drivers, loads))
-            piece = continuation(model, d, lo, base, max_steps)
-            pieces.append(piece)
-            if throw and not _traced(piece.C) and not bool(np.all(piece.converged)):
-                break  # reported below; the progress does not count the failed piece
-            if progress is not None:
-                progress(min(a + chunk, n), n)
-        res = jax.tree_util.tree_map(
-            lambda *xs: jnp.concatenate(xs)[:n] if eqx.is_array(xs[0]) else xs[0], *pieces
-        )
+        res = _in_pieces(model, (drivers, loads, base), max_steps, chunk, progress, throw)
         if throw and not _traced(res.C) and not bool(np.all(res.converged)):
             _check(model, res, f"load case '{case.name}'", case.n, (drivers, loads, base))
         # The slopes along the sweep, over the whole of it (a piece alone has no neighbours
@@ -425,18 +413,41 @@ def run(
     return res
 
 
+def _in_pieces(model, inputs, max_steps, chunk, progress=None, stop=False) -> SweepResult:
+    """:func:`continuation` of ``inputs = (drivers, loads, base)`` (a step axis) in pieces of
+    `chunk` steps, the last padded by repeating its last step, concatenated: every piece has
+    one shape, so one compilation serves any step count. ``progress(done, total)`` after each
+    piece; with `stop`, the pieces end at the first (concrete) one that did not converge."""
+    drivers, loads, base = inputs
+    n = drivers.steer.shape[0]
+    pieces = []
+    for a in range(0, n, chunk):
+        idx = np.minimum(np.arange(a, a + chunk), n - 1)
+        d, lo = jax.tree_util.tree_map(lambda x, i=idx: x[i], (drivers, loads))
+        piece = continuation(model, d, lo, base, max_steps)
+        pieces.append(piece)
+        if stop and not _traced(piece.C) and not bool(np.all(piece.converged)):
+            break  # reported by the caller; the progress does not count the failed piece
+        if progress is not None:
+            progress(min(a + chunk, n), n)
+    return jax.tree_util.tree_map(
+        lambda *xs: jnp.concatenate(xs)[:n] if eqx.is_array(xs[0]) else xs[0], *pieces
+    )
+
+
 ROLL_ITERATIONS = 3  # Newton iterations on the wheel heights before the final sweep
 ROLL_TOLERANCE = 1e-6  # N (plus 1e-9 of the total): the total vertical force held
 
 
-def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> SweepResult:
+def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress, chunk=None) -> SweepResult:
     """Adams/Car's "roll & vertical force" analysis: the axle rolled by the case's angles
     while the total vertical force stays what it is at the base point (no roll).
 
     Each step drives the wheel heights (pads, where the wheels have tyres) to ``base + h
     +- t / 2 * tan(roll)`` (+ on the left wheel; ``t`` the wheel centres' design track) and
     finds the common height ``h`` by Newton iterations on the total vertical force, each one
-    a sweep of all steps with the base point first (one compiled kernel), the slope from the
+    a sweep of all steps with the base point first (one compiled kernel; with `chunk`, in
+    pieces of that many steps, the compilation the other load cases use), the slope from the
     ride rates of both wheels. The result is the final sweep at the heights of one more
     Newton step taken with derivatives (the converged heights' tangent is then exact: the
     implicit function of the held total)."""
@@ -452,7 +463,9 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress) -> Sweep
     def solve_at(h):
         wt = d0.wheel_travel + h[:, None] + half[:, None] * jnp.array([1.0, -1.0])
         d = eqx.tree_at(lambda d: d.wheel_travel, d0, wt)
-        return continuation(model, d, lo, base, max_steps)
+        if chunk is None:
+            return continuation(model, d, lo, base, max_steps)
+        return _in_pieces(model, (d, lo, base), max_steps, chunk)
 
     def newton(h, res):
         total = jnp.sum(res.states.vertical_force, axis=-1)
