@@ -117,15 +117,16 @@ print(f"largest |C - C^T| / max |C| = {asym:.1e}")
 # (Adams/Car's "roll & vertical force"), steering; the rig's compliance tests:
 # braking one-sided and on both wheels, traction, lateral force one-sided, parallel (both
 # wheels alike) and opposed (equal and opposite), aligning torque parallel and opposed; one-sided
-# vertical force. Each is one continuation sweep (compiled once for all cases with the same
-# step count; the first call pays the compilation).
+# vertical force. Each is one continuation sweep, compiled once for all cases (the first call
+# pays the compilation): `chunk=STEPS` runs the roll case's sweeps, whose base point is a step
+# more, in pieces of that many steps too.
 
 # %%
 cases = jaxsusp.default_loadcases(STEPS)
 results = {}
 for case in cases:
     t0 = time.perf_counter()
-    results[case.name] = jaxsusp.run(model, case)
+    results[case.name] = jaxsusp.run(model, case, chunk=STEPS)
     print(f"{case.name:<22} {case.n} steps  {time.perf_counter() - t0:6.1f} s", flush=True)
 
 # %%

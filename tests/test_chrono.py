@@ -79,9 +79,9 @@ def load(name, **kw):
     with pytest.warns(ChronoWarning) as rec:
         model = jaxsusp.load(DATA / name, **kw)
     assert len(rec) == 1  # everything dropped or assumed is named in one warning
-    # The file name is static model data: without it, models of one structure share the
-    # compiled sweep.
-    return dataclasses.replace(model, info=tuple(kv for kv in model.info if kv[0] != "file"))
+    # The file name is not static model data: models of one structure share the compiled sweep.
+    assert "file" not in dict(model.info)
+    return model
 
 
 def unloaded(model):
@@ -91,7 +91,9 @@ def unloaded(model):
         if isinstance(e, Stop):
             continue
         if isinstance(e, CoilSpring):
-            e = dataclasses.replace(e, curve=None, rate=jnp.asarray(1e5), preload=jnp.asarray(0.0))
+            e = dataclasses.replace(
+                e, curve=None, rate=jnp.asarray(1e5, float), preload=jnp.asarray(0.0, float)
+            )
         elements.append(e)
     return eqx.tree_at(lambda m: m.elements, model, tuple(elements))
 

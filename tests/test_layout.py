@@ -167,3 +167,30 @@ def test_array_shapes_are_checked_in_the_suite():
     assert toe_camber(jnp.array([0.0, -1.0, 0.0])).shape == (2,)
     with pytest.raises(jaxtyping.TypeCheckError, match="toe_camber"):
         toe_camber(jnp.zeros(2))
+
+
+@pytest.mark.parametrize("name", ["multilink_front.toml", "macpherson.toml", "twist_beam.toml"])
+def test_a_loaded_and_a_design_applied_model_trace_alike(name):
+    """The static data and the array types (dtype, shape, weak or not) of a model, which key
+    every compilation, are the same whether it was loaded from its file or made by a design
+    (the optimiser's, the DOE's and the sensitivities' way): both share one compiled sweep.
+    The builder made some rates and design lengths weakly typed (``jnp.asarray(0.5)``) and a
+    design strongly typed, so a notebook's sweep of the loaded axle and one of a design
+    compiled twice (2026-12-25)."""
+    import equinox as eqx
+    import jax
+    import numpy as np
+
+    loaded = jaxsusp.load(CONFIGS / name)
+    design = jaxsusp.design_variables(CONFIGS / name)
+    applied = design.apply(np.asarray(design.x0))
+    for m in (loaded, applied):
+        arrays = [x for x in jax.tree_util.tree_leaves(m) if eqx.is_array(x)]
+        assert arrays and all(isinstance(x, jax.Array) for x in arrays)
+        assert not [x for x in arrays if jax.typeof(x).weak_type]
+    (a_arr, a_static), (b_arr, b_static) = (
+        eqx.partition(m, eqx.is_array) for m in (loaded, applied)
+    )
+    assert eqx.tree_equal(a_static, b_static)
+    assert jax.tree_util.tree_structure(a_arr) == jax.tree_util.tree_structure(b_arr)
+    assert jax.tree.map(jax.typeof, a_arr) == jax.tree.map(jax.typeof, b_arr)

@@ -471,6 +471,23 @@ class Model(eqx.Module):
 # The chassis is appended as the last pose, so CHASSIS = -1 indexes it directly.
 
 
+def strong_floats(tree):
+    """`tree` with every floating-point array leaf a float64 ``jax.Array`` that is not weakly
+    typed (``jnp.asarray(0.5)`` is weak; a NumPy scalar is no ``jax.Array``). A weak and a
+    strong leaf of one shape trace as different types, so a model loaded from a file and the
+    same model moved by a design (``Design.apply``) would compile separately; the builder and
+    :func:`jaxsusp.templates._builder.derived` return their models through this."""
+
+    def strong(x):
+        if isinstance(x, (jax.Array, np.ndarray, np.generic)) and jnp.issubdtype(
+            x.dtype, jnp.floating
+        ):
+            return jnp.asarray(x, dtype=jnp.float64)
+        return x
+
+    return jax.tree_util.tree_map(strong, tree)
+
+
 def extended(model: Model, poses: Poses):
     """Poses with the chassis appended, and the design reference points (chassis: 0)."""
     p = jnp.concatenate([poses.p, jnp.zeros((1, 3))])

@@ -33,6 +33,7 @@ from .._model import (
     Vehicle,
     Wheel,
     least_aligned_axis,
+    strong_floats,
 )
 from .._parameters import BUSHING_SI, RATE_BY_PATH
 from .._units import DEG, MM
@@ -411,7 +412,7 @@ def derived(model: Model, free_length_mm: float | None = None) -> Model:
             if isinstance(e, CoilSpring) and free_length_mm is not None and e.curve is None:
                 fields["preload"] = preload_from_free_length(e.rate, free_length_mm, L)
             model = replace_element(model, e.name, **fields)
-    return model
+    return strong_floats(model)
 
 
 def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, file: str) -> Model:
@@ -473,7 +474,7 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         for n, (side, s) in enumerate((("left", "L"), ("right", "R")))
     )
     points = {k: jnp.asarray(v) for k, v in b.points.items()}
-    return Model(
+    model = Model(
         points=points,
         body_names=tuple(b.bodies),
         body_ref=tuple(b.refs),
@@ -486,6 +487,7 @@ def build_axle(cfg: Section, spec: TemplateSpec, points_mm: dict, mode: str, fil
         info=(("template", spec.name), ("mode", mode)) + (() if steered else (("steered", False),)),
         vehicle=_vehicle(cfg),
     )
+    return strong_floats(model)  # one set of types for every model of the structure
 
 
 def _vehicle(cfg: Section) -> Vehicle:
