@@ -63,9 +63,9 @@ def test_roll_derivative_is_the_implicit_one(model):
 
     _, d = jax.jvp(toe, (jax.numpy.asarray(k0),), (jax.numpy.asarray(1.0),))
     h = 1e-3 * k0
-    # The rates as arrays (of the model's own kind), not Python floats: a float in a model is
-    # a static value to jit, so each would compile the sweep anew; as arrays both share the
-    # compilation of the test above.
+    # The rates as arrays, not Python floats: a float in a model is a static value to jit, so
+    # each would compile the sweep anew; as arrays (weakly typed, which the sweep makes
+    # float64 like the loaded model's) both share the compilation of the test above.
     at = lambda k: jax.numpy.asarray(k)  # noqa: E731
     fd = (float(toe(at(k0 + h))) - float(toe(at(k0 - h)))) / (2 * h)
     assert float(d) == pytest.approx(fd, rel=1e-5)
@@ -113,3 +113,19 @@ def test_roll_in_pieces_is_the_sweep_commands_one_compilation(model):
     np.testing.assert_allclose(
         np.asarray(pieces.C), np.asarray(whole.C)[::2], rtol=1e-8, atol=1e-14
     )
+
+
+def test_a_weakly_typed_leaf_shares_the_compilation(model):
+    """A rate replaced by ``jnp.asarray(k)`` (weakly typed) is a float64 like the loaded
+    model's by the time the sweep is compiled: no new trace, the same result."""
+    base = jaxsusp.run(model, CASE)  # compiled by the first test, or here
+    k = float(model.element("L.spring").rate)
+    weak = eqx.tree_at(lambda m: m.element("L.spring").rate, model, jax.numpy.asarray(k))
+    assert jax.typeof(weak.element("L.spring").rate).weak_type
+    _TRACED[:] = ["on"]
+    try:
+        res = jaxsusp.run(weak, CASE)
+    finally:
+        traced, _TRACED[:] = _TRACED[1:], []
+    assert "_kernel" not in " ".join(str(t) for t in traced), traced
+    np.testing.assert_array_equal(np.asarray(res.C), np.asarray(base.C))

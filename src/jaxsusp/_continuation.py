@@ -46,7 +46,7 @@ from ._equilibrium import (
     failure_message,
 )
 from ._loadcases import ROLL, LoadCase, unsteered_problem
-from ._model import Model
+from ._model import Model, strong_floats
 from ._precision import require_float64
 from ._solver import tied
 from ._units import DEG, MM
@@ -303,6 +303,9 @@ def continuation(
             "drivers need a leading step axis, or a case axis and a step axis; got steer of "
             f"shape {jnp.shape(drivers.steer)}"
         )
+    # One set of array types for every model of a structure: a leaf replaced by a weakly
+    # typed array (``jnp.asarray(2e5)``) would compile the sweep anew.
+    model = strong_floats(model)
     return _kernel(model, drivers, loads, base_loads, max_steps, multipliers)
 
 

@@ -79,6 +79,7 @@ from ._model import (
     line_lengths,
     rest_residuals,
     split_lines,
+    strong_floats,
 )
 from ._precision import require_float64
 from ._rotation import exp_so3, left_jacobian
@@ -685,7 +686,9 @@ def solve(
         wheel_force=wheel_load,
         steering_wheel=not by_rack,
     )
-    state = _solve(model, drivers, loads, init, max_steps)
+    # One set of array types for every model of a structure (a weakly typed rate would
+    # compile the solve anew).
+    state = _solve(strong_floats(model), drivers, loads, init, max_steps)
     if throw:
         if _is_traced(state.residual):
             state = eqx.error_if(state, ~state.converged, "jaxsusp: equilibrium did not converge")

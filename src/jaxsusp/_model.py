@@ -475,13 +475,18 @@ def strong_floats(tree):
     """`tree` with every floating-point array leaf a float64 ``jax.Array`` that is not weakly
     typed (``jnp.asarray(0.5)`` is weak; a NumPy scalar is no ``jax.Array``). A weak and a
     strong leaf of one shape trace as different types, so a model loaded from a file and the
-    same model moved by a design (``Design.apply``) would compile separately; the builder and
-    :func:`jaxsusp.templates._builder.derived` return their models through this."""
+    same model moved by a design (``Design.apply``) would compile separately. The builder and
+    :func:`jaxsusp.templates._builder.derived` return their models through this, and
+    :func:`jaxsusp.solve` and :func:`jaxsusp.continuation` (so every sweep) pass the model they
+    are given through it before compiling (a tree walk, about 0.3 ms on the five-link)."""
 
     def strong(x):
-        if isinstance(x, (jax.Array, np.ndarray, np.generic)) and jnp.issubdtype(
-            x.dtype, jnp.floating
-        ):
+        if isinstance(x, jax.Array) and not isinstance(x, jax.core.Tracer):
+            if x.dtype == jnp.float64 and not x.weak_type:
+                return x  # the common case, at no cost
+        elif not isinstance(x, (jax.Array, np.ndarray, np.generic)):
+            return x
+        if jnp.issubdtype(x.dtype, jnp.floating):
             return jnp.asarray(x, dtype=jnp.float64)
         return x
 
