@@ -481,10 +481,11 @@ def strong_floats(tree):
     are given through it before compiling (a tree walk, about 0.3 ms on the five-link)."""
 
     def strong(x):
-        if isinstance(x, jax.Array) and not isinstance(x, jax.core.Tracer):
-            if x.dtype == jnp.float64 and not x.weak_type:
-                return x  # the common case, at no cost
-        elif not isinstance(x, (jax.Array, np.ndarray, np.generic)):
+        if isinstance(x, jax.Array):
+            t = jax.typeof(x)
+            if t.dtype == jnp.float64 and not t.weak_type:
+                return x  # the common case (traced too), at no cost and no operation
+        elif not isinstance(x, (np.ndarray, np.generic)):
             return x
         if jnp.issubdtype(x.dtype, jnp.floating):
             return jnp.asarray(x, dtype=jnp.float64)
