@@ -72,7 +72,7 @@ def test_roll_derivative_is_the_implicit_one(model):
     assert abs(fd) * k0 > 1e-4  # the toe at 4 deg of roll depends on the spring rate
 
 
-_TRACED = []  # the functions JAX traces, while a test listens (test_roll_in_pieces...)
+_TRACED = []  # the functions JAX traces, while a test listens (traced_kernel)
 
 
 def _on_trace(event, duration, **kw):
@@ -81,6 +81,16 @@ def _on_trace(event, duration, **kw):
 
 
 jax.monitoring.register_event_duration_secs_listener(_on_trace)
+
+
+def traced_kernel(fn):
+    """``fn()``'s result, and whether the sweep kernel was traced (so compiled) while it ran."""
+    _TRACED[:] = ["on"]
+    try:
+        out = fn()
+    finally:
+        traced, _TRACED[:] = _TRACED[1:], []
+    return out, "_kernel" in " ".join(str(t) for t in traced)
 
 
 def test_roll_in_pieces_is_the_sweep_commands_one_compilation(model):
@@ -92,12 +102,8 @@ def test_roll_in_pieces_is_the_sweep_commands_one_compilation(model):
     travel = jaxsusp.loadcase("t", "parallel_travel", -50.0, 50.0, 21)
     jaxsusp.run(model, travel, chunk=21)  # the 21-step piece, compiled here if not yet
     coarse = jaxsusp.loadcase("roll", "roll_vertical_force", -4.0, 4.0, 5)
-    _TRACED[:] = ["on"]
-    try:
-        pieces = jaxsusp.run(model, coarse, chunk=21)
-    finally:
-        traced, _TRACED[:] = _TRACED[1:], []
-    assert "_kernel" not in " ".join(str(t) for t in traced), traced
+    pieces, traced = traced_kernel(lambda: jaxsusp.run(model, coarse, chunk=21))
+    assert not traced
     whole = jaxsusp.run(model, CASE)
     slopes = ("roll_caster_deg_per_deg", "bump_caster_deg_per_mm")  # other stencils
     for group in ("left", "right", "axle"):
@@ -122,10 +128,6 @@ def test_a_weakly_typed_leaf_shares_the_compilation(model):
     k = float(model.element("L.spring").rate)
     weak = eqx.tree_at(lambda m: m.element("L.spring").rate, model, jax.numpy.asarray(k))
     assert jax.typeof(weak.element("L.spring").rate).weak_type
-    _TRACED[:] = ["on"]
-    try:
-        res = jaxsusp.run(weak, CASE)
-    finally:
-        traced, _TRACED[:] = _TRACED[1:], []
-    assert "_kernel" not in " ".join(str(t) for t in traced), traced
+    res, traced = traced_kernel(lambda: jaxsusp.run(weak, CASE))
+    assert not traced
     np.testing.assert_array_equal(np.asarray(res.C), np.asarray(base.C))
