@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _indexing as ix
 from ._model import (
     BATCHED_ELEMENTS,
     BATCHED_JOINTS,
@@ -155,7 +156,7 @@ def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
         y_ext = jnp.concatenate([y, jnp.zeros((1,), y.dtype)])
         outs, blocks = [], []
         for g in groups:
-            Y = y_ext[g.cols]
+            Y = ix.rows(y_ext, g.cols)
             if closed_form and g.block is not None:
                 out, dF = g.block(Y)
             else:
@@ -165,8 +166,8 @@ def assembled(model, ref: Poses, drivers, loads, *, closed_form: bool = False):
                 dF = jnp.moveaxis(jax.vmap(lin)(seeds), 0, 2)  # (items, r, c)
             outs.append(out.ravel())
             blocks.append(dF.ravel())
-        f = jnp.zeros((m + 1,), y.dtype).at[frows].add(jnp.concatenate(outs))
-        J = jnp.zeros((m + 1, n + 1), y.dtype).at[rows, cols].add(jnp.concatenate(blocks))
+        f = ix.add_at((m + 1,), (frows,), jnp.concatenate(outs))
+        J = ix.add_at((m + 1, n + 1), (rows, cols), jnp.concatenate(blocks))
         return f[:m], J[:m, :n]
 
     return fn
@@ -199,7 +200,7 @@ def assembled_reduced(model, poses: Poses, drivers, loads):
         values = reduced.tangent_values(model, poses)
         outs, blocks = [], []
         for g, (_, idx) in zip(groups, maps, strict=True):
-            Y = y_ext[g.cols]
+            Y = ix.rows(y_ext, g.cols)
             if g.block is not None:
                 out, dF = g.block(Y)
             else:
@@ -207,17 +208,17 @@ def assembled_reduced(model, poses: Poses, drivers, loads):
                 out, lin = jax.linearize(g.fn, Y)
                 seeds = jnp.broadcast_to(jnp.eye(nc, dtype=Y.dtype)[:, None, :], (nc,) + Y.shape)
                 dF = jnp.moveaxis(jax.vmap(lin)(seeds), 0, 2)  # (items, r, c)
-            Tg = values[idx]  # (items, c, w)
+            Tg = ix.rows(values, idx)  # (items, c, w)
             outs.append(out.ravel())
             blocks.append(jnp.einsum("kaw,kab,kbv->kwv", Tg, dF, Tg).ravel())
         vals = jnp.concatenate(blocks)
         r, c = rows, cols
-        f = jnp.zeros((m + 1,), rest.dtype).at[frows].add(jnp.concatenate(outs))
+        f = ix.add_at((m + 1,), (frows,), jnp.concatenate(outs))
         hess = reduced.hessian_blocks(model, poses, f[:nq])
         if hess is not None:
             r, c = np.concatenate([r, hess[0]]), np.concatenate([c, hess[1]])
             vals = jnp.concatenate([vals, hess[2]])
-        J = jnp.zeros((nr + 1, nr + 1), rest.dtype).at[r, c].add(vals)
+        J = ix.add_at((nr + 1, nr + 1), (r, c), vals)
         return J[:nr, :nr]
 
     return jac
@@ -266,9 +267,9 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         then every item's second (the chassis, -1, reads its fixed pose)."""
         idx = np.asarray(bodies).T.reshape(-1)
         dq = jnp.swapaxes(Yq, 0, 1).reshape(-1, 6)
-        p = p_ext[idx] + dq[:, :3]
-        R = jax.vmap(expm)(dq[:, 3:]) @ R_ext[idx]
-        return p, R, X_ext[idx]
+        p = ix.rows(p_ext, idx) + dq[:, :3]
+        R = jax.vmap(expm)(dq[:, 3:]) @ ix.rows(R_ext, idx)
+        return p, R, ix.rows(X_ext, idx)
 
     def levers(ends, keys_i, keys_j):
         """Current positions ``x`` and levers ``r = x - p`` (world) of the points ``keys_i``
@@ -277,9 +278,17 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
         J = np.asarray([e[1] for e in ends])
         Xi = jnp.stack([model.points[k] for k in keys_i])
         Xj = jnp.stack([model.points[k] for k in keys_j])
-        r_i = jnp.einsum("kab,kb->ka", R_ext[I], Xi - X_ext[I])
-        r_j = jnp.einsum("kab,kb->ka", R_ext[J], Xj - X_ext[J])
-        return p_ext[I] + r_i, r_i, p_ext[J] + r_j, r_j, p_ext[J], R_ext[J], R_ext[I]
+        r_i = jnp.einsum("kab,kb->ka", ix.rows(R_ext, I), Xi - ix.rows(X_ext, I))
+        r_j = jnp.einsum("kab,kb->ka", ix.rows(R_ext, J), Xj - ix.rows(X_ext, J))
+        return (
+            ix.rows(p_ext, I) + r_i,
+            r_i,
+            ix.rows(p_ext, J) + r_j,
+            r_j,
+            ix.rows(p_ext, J),
+            ix.rows(R_ext, J),
+            ix.rows(R_ext, I),
+        )
 
     groups = []
 
@@ -311,7 +320,9 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
             block = functools.partial(_bushing_block, model, es, geo)
         elif kind is TorsionBar:
             I, J = (np.asarray(b) for b in zip(*ends))
-            block = functools.partial(_torsion_block, model, es, R_ext[I], R_ext[J])
+            block = functools.partial(
+                _torsion_block, model, es, ix.rows(R_ext, I), ix.rows(R_ext, J)
+            )
         cols = [q_index(i) + q_index(j) for i, j in ends]
         add(cols, cols, fn, block)
 
@@ -366,9 +377,9 @@ def _groups(model, ref: Poses, drivers, loads, local: bool = False):
 
         I = np.asarray(rows_k.i)
         J = np.asarray(rows_k.j)
-        b_w = jnp.einsum("kab,kb->ka", R_ext[J], rows_k.b)
+        b_w = jnp.einsum("kab,kb->ka", ix.rows(R_ext, J), rows_k.b)
         if kind is Orientation:
-            a_w = jnp.einsum("kab,kb->ka", R_ext[I], rows_k.a)
+            a_w = jnp.einsum("kab,kb->ka", ix.rows(R_ext, I), rows_k.a)
             block = functools.partial(_orientation_block, a_w, b_w)
         else:
             geo = levers(ends, list(rows_k.keys), list(rows_k.keys))
@@ -684,6 +695,9 @@ def _bushing_block(model, es, geo, Y):
     u = jnp.einsum("kab,kb->ka", R_j, jnp.einsum("kba,kb->ka", Jg, m))  # R_j Jg^T m
     ux = 0.5 * skew(u)
     Hr = Hr.at[:, 3:6, 0:3].add(ux).at[:, 0:3, 3:6].add(-ux)
-    rot = np.r_[3:6, 9:12]
-    H = H.at[:, rot[:, None], rot[None, :]].add(Hr)
+    for i in (0, 3):  # Hr's rows and columns over (delta_i, delta_j): H's 3:6 and 9:12
+        for j in (0, 3):
+            H = H.at[:, 3 + 2 * i : 6 + 2 * i, 3 + 2 * j : 6 + 2 * j].add(
+                Hr[:, i : i + 3, j : j + 3]
+            )
     return Q / F0, (K - H) / F0

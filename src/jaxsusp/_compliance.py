@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _indexing as ix
 from . import _reduced as reduced
 from ._equilibrium import F0, State, local_jacobian
 from ._linalg import solve
@@ -68,7 +69,7 @@ def dof_loads(model: Model, n: int) -> Float[Array, "{n} 18"]:
         w = w.at[12:].set(0.0)
     elif tree.mode[model.rack] == "slider":  # the rack's three entries come last
         w = w.at[-3:].set(reduced.axes(model, tree)[tree.axis_index(model.rack)])
-    return jnp.zeros((n, 18)).at[np.asarray(rows), np.asarray(cols)].set(w)
+    return ix.set_at(jnp.zeros((n, 18)), (rows, cols), w)
 
 
 N_LOCKS = 2  # the spring-length DOFs of the extended matrix: 18 left, 19 right
@@ -135,8 +136,8 @@ def _line_column(model: Model, state: State, n: int, ends, u, values):
         blocks.append(sign * jnp.concatenate([u, jnp.cross(xb - state.poses.p[b], u)]))
     item = np.concatenate(full)[None, :]
     rcols, idx = reduced.reduced_columns(model, n_full, item)
-    g = jnp.concatenate(blocks) @ values[idx[0]]
-    col = jnp.zeros(n + 1, g.dtype).at[rcols[0]].add(g)  # the last: reduced padding
+    g = jnp.concatenate(blocks) @ ix.rows(values, idx[0])
+    col = ix.add_at((n + 1,), (rcols[0],), g)  # the last: reduced padding
     return col[:n]
 
 
@@ -259,7 +260,7 @@ def compliance_from_factors(
     m = n - 3
     E = _loads(model, state, n, spring_locks)
     k = E.shape[1]
-    rhs = jnp.concatenate([E, jnp.zeros((n, 3)).at[m + jnp.arange(3), jnp.arange(3)].set(1.0)], 1)
+    rhs = jnp.concatenate([E, jnp.asarray(np.eye(n, 3, -m))], 1)
     X = _inverse_apply(model, state, jax.lax.stop_gradient(factors), rhs)
     EX = E.T @ X
     X1, X2 = EX[:, :k], X[m:, :k]
@@ -287,4 +288,4 @@ def mirrored(C: Float[Array, "n n"]) -> Float[Array, "n n"]:
     perm = np.concatenate([np.arange(6, 12), np.arange(0, 6), np.arange(12, 18)])
     if n > 18:  # the extended DOFs come in (left, right) pairs
         perm = np.concatenate([perm, np.arange(18, n).reshape(-1, 2)[:, ::-1].ravel()])
-    return Cm[perm][:, perm]
+    return ix.rows(ix.rows(Cm, perm), perm, axis=1)

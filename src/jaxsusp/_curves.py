@@ -6,6 +6,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _indexing as ix
+
 
 class Curve(eqx.Module):
     """A tabulated characteristic ``y(x)``: natural cubic spline, C2, linear beyond the ends.
@@ -84,7 +86,7 @@ def evaluate(curves, q):
         idx = [k for k, c in enumerate(curves) if c.x.shape[0] == n]
         x, C = (jnp.stack([getattr(curves[k], a) for k in idx]) for a in ("x", "C"))
         sel = np.asarray(idx)
-        out = out.at[sel].set(jax.vmap(_spline)(x, C, q[sel]))
+        out = ix.set_rows(out, sel, jax.vmap(_spline)(x, C, ix.rows(q, sel)))
     return out
 
 

@@ -57,6 +57,7 @@ import optimistix as optx
 from jaxtyping import Array, Float, Int
 
 from . import _assembly as assembly
+from . import _indexing as ix
 from . import _reduced as reduced
 from . import _solver
 from ._config import InputError
@@ -362,7 +363,7 @@ def _initial_reduced(model: Model, init: State | None):
     return jnp.concatenate(
         [
             jnp.zeros(nz, init.lam.dtype),
-            init.lam[kept] / K0,
+            ix.rows(init.lam, kept) / K0,
             init.vertical_force / F0,
             jnp.reshape(init.phi_sw, (1,)),
         ]
@@ -390,13 +391,13 @@ def _full_multipliers(model: Model, poses: Poses, lam_kept, up, phi, loads: Load
     nq = 6 * model.n_bodies
     Q, *_ = generalized_forces(trim, poses, jnp.zeros(nq), lam_kept, up, phi, loads)
     kept, elim = _equation_index(model)
-    lam = jnp.zeros(n_joint_eqs(model), lam_kept.dtype).at[kept].set(lam_kept)
+    lam = ix.set_rows(jnp.zeros(n_joint_eqs(model), lam_kept.dtype), kept, lam_kept)
     lam_balls = reduced.eliminated_multipliers(model, Q)
     if elim.shape[0]:
-        lam = lam.at[elim.reshape(-1)].set(lam_balls.reshape(-1))
+        lam = ix.set_rows(lam, elim.reshape(-1), lam_balls.reshape(-1))
     cons = _constraint_index(model)
     if cons.shape[0]:
-        lam = lam.at[cons].set(reduced.constraint_multipliers(model, poses, Q, lam_balls))
+        lam = ix.set_rows(lam, cons, reduced.constraint_multipliers(model, poses, Q, lam_balls))
     return lam
 
 
@@ -404,8 +405,9 @@ def complete_multipliers(model: Model, state: State) -> State:
     """`state` with the eliminated ball joints' multipliers recovered from the forces at its
     poses (a state solved with ``multipliers=False``)."""
     kept, _ = _equation_index(model)
+    kept_lam = ix.rows(state.lam, kept)
     lam = _full_multipliers(
-        model, state.poses, state.lam[kept], state.vertical_force, state.phi_sw, state.loads
+        model, state.poses, kept_lam, state.vertical_force, state.phi_sw, state.loads
     )
     return eqx.tree_at(lambda s: s.lam, state, lam)
 
@@ -532,7 +534,7 @@ def _solve_factored(model, drivers, loads, init, factors, max_steps, multipliers
         lam = _full_multipliers(model, poses, lam_kept, up, phi, loads)
     else:
         kept, _ = _equation_index(model)
-        lam = jnp.zeros(n_joint_eqs(model), lam_kept.dtype).at[kept].set(lam_kept)
+        lam = ix.set_rows(jnp.zeros(n_joint_eqs(model), lam_kept.dtype), kept, lam_kept)
     state = State(
         poses=poses,
         lam=lam,

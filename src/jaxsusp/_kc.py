@@ -65,8 +65,10 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
+from . import _indexing as ix
 from ._linalg import solve
 from ._rotation import skew
 from ._units import MM, RAD2DEG
@@ -100,10 +102,17 @@ def alignment_rows(s: Float[Array, "3"]) -> Float[Array, "2 3"]:
     return jax.jacfwd(toe_camber)(s) @ -skew(s)
 
 
+IZ = np.array([2, 8])  # the wheels' vertical DOFs
+
+
+def _zz(C):
+    """``C[iz][:, iz]``: the block of the wheels' vertical DOFs."""
+    return ix.rows(ix.rows(C, IZ), IZ, axis=1)
+
+
 def _travel(Cs, v):
-    iz = jnp.array([2, 8])
-    a = solve(Cs[iz][:, iz], v)
-    return Cs[:, iz] @ a, a
+    a = solve(_zz(Cs), v)
+    return ix.rows(Cs, IZ, axis=1) @ a, a
 
 
 def locked_twist(Cx: Float[Array, "24 24"]) -> Float[Array, "6"]:
@@ -149,21 +158,20 @@ def side_kc(
     # Roll (Adams/Car, MotionView): opposing unit vertical forces, up at this wheel, down at
     # the other; the axle rolls by the difference of the contact patches' heights (tyres
     # included) over the track.
-    iz = jnp.array([2, 8])
     dz = Cs[2, 2] - Cs[2, 8] - Cs[8, 2] + Cs[8, 8] + _flex(tyre_rate) + _flex(tyre_rate_other)
     roll = dz / track  # rad per N
     rot = Cs[3:6, 2] - Cs[3:6, 8]
-    Tx = Cx[:, iz] @ solve(Cs[iz][:, iz], jnp.array([1.0, 1.0]))
+    Tx = ix.rows(Cx, IZ, axis=1) @ solve(_zz(Cs), jnp.array([1.0, 1.0]))
     # Steering with the wheel heights held (the pads, tyres in series): a rack force with the
     # vertical forces that keep both pads in place.
-    pads = Cs[iz][:, iz] + jnp.diag(jnp.stack([_flex(tyre_rate), _flex(tyre_rate_other)]))
-    S = Cs[:, 13] + Cs[:, iz] @ -solve(pads, Cs[iz, 13])
+    pads = _zz(Cs) + jnp.diag(jnp.stack([_flex(tyre_rate), _flex(tyre_rate_other)]))
+    S = Cs[:, 13] + ix.rows(Cs, IZ, axis=1) @ -solve(pads, ix.rows(Cs[:, 13], IZ))
     steer = -(G[0] @ S[3:6])  # + turning left (this side's frame): minus the toe change
     patch = jnp.zeros(18).at[0].set(1.0).at[4].set(-R)  # +x force at the contact patch
     # Jacking: the vertical force change at this wheel's pad per lateral force at both
     # contact patches, the pads held (a K&C rig's lateral test).
     lateral = jnp.zeros(18).at[1].set(1.0).at[3].set(R).at[7].set(1.0).at[9].set(R_other)
-    jack = -solve(pads, Cs[iz] @ lateral)
+    jack = -solve(pads, ix.rows(Cs, IZ) @ lateral)
     # Swing arms: the instant centres of the wheel-centre motion in parallel travel, in the
     # front view (y, z: rotation about x) and the side view (x, z: rotation about y).
     T, _ = _travel(Cs, jnp.array([1.0, 1.0]))
@@ -285,11 +293,10 @@ def axle_kc(
     # pads held changes the vertical forces by dF; each wheel's ground-force increment
     # (1, dF_i) acts along a front-view line through its contact patch, and the lines meet
     # at the force-based roll centre.
-    iz = jnp.array([2, 8])
     e = jnp.eye(18)
     lateral = e[1] + R[0] * e[3] + e[7] + R[1] * e[9]
-    pads = C[iz][:, iz] + jnp.diag(jnp.stack([_flex(k) for k in tyre_rates]))
-    dF = -solve(pads, C[iz] @ lateral)
+    pads = _zz(C) + jnp.diag(jnp.stack([_flex(k) for k in tyre_rates]))
+    dF = -solve(pads, ix.rows(C, IZ) @ lateral)
     # cp_0 + s_0 (1, dF_0) = cp_1 + s_1 (1, dF_1)
     M = jnp.array([[1.0, -1.0], [dF[0], -dF[1]]])
     s = solve(M, cp[1, 1:] - cp[0, 1:])

@@ -85,23 +85,44 @@ def lu_solve_transposed(lu, perm, b):
 
 def small_solve(A, b):
     """``A x = b`` for a small static size (`b`: (n,) or (n, m)): Gaussian elimination with
-    partial pivoting unrolled over static indices (no loop, a few operations per entry)."""
+    partial pivoting unrolled over the entries (static indices). The pivot is the first row of
+    largest magnitude, as ``argmax`` finds it, and the rows are exchanged by selects, so that
+    every operation is elementwise: a batch of these solves (a sweep's steps, a `vmap`'s
+    designs) is a few fused kernels, with no gather, no scatter and no reduction."""
     n = A.shape[-1]
     x = b[:, None] if b.ndim == 1 else b
-    idx = jnp.arange(n)
+    a = [[A[i, j] for j in range(n)] for i in range(n)]
+    r = [x[i] for i in range(n)]
     for k in range(n - 1):
-        p = k + jnp.argmax(jnp.abs(A[k:, k]))
-        swap = jnp.where(idx == k, p, jnp.where(idx == p, k, idx))
-        A, x = A[swap], x[swap]
-        lk = A[k + 1 :, k] / A[k, k]
-        A = A.at[k + 1 :, k + 1 :].add(-lk[:, None] * A[k, k + 1 :])
-        x = x.at[k + 1 :].add(-lk[:, None] * x[k])
-    rows = [x[n - 1] / A[n - 1, n - 1]]
-    for i in range(n - 2, -1, -1):
-        rest = jnp.stack(rows[::-1])
-        rows.append((x[i] - A[i, i + 1 :] @ rest) / A[i, i])
-    out = jnp.stack(rows[::-1])
-    return out[:, 0] if b.ndim == 1 else out
+        p, best = jnp.asarray(k), jnp.abs(a[k][k])
+        for i in range(k + 1, n):
+            bigger = jnp.abs(a[i][k]) > best
+            p, best = jnp.where(bigger, i, p), jnp.where(bigger, jnp.abs(a[i][k]), best)
+        # Exchange rows k and p: row k takes row p's entries, row p row k's.
+        new_k, new_r = a[k], r[k]
+        for i in range(k + 1, n):
+            here = p == i
+            new_k = [jnp.where(here, u, v) for u, v in zip(a[i], new_k)]
+            new_r = jnp.where(here, r[i], new_r)
+            a[i] = [jnp.where(here, u, v) for u, v in zip(a[k], a[i])]
+            r[i] = jnp.where(here, r[k], r[i])
+        a[k], r[k] = new_k, new_r
+        for i in range(k + 1, n):
+            lk = a[i][k] / a[k][k]
+            for j in range(k + 1, n):
+                a[i][j] = a[i][j] + -lk * a[k][j]
+            r[i] = r[i] + -lk * r[k]
+    out: list = [None] * n
+    for i in range(n - 1, -1, -1):
+        if i == n - 1:
+            out[i] = r[i] / a[i][i]
+            continue
+        dot = a[i][i + 1] * out[i + 1]
+        for j in range(i + 2, n):
+            dot = dot + a[i][j] * out[j]
+        out[i] = (r[i] - dot) / a[i][i]
+    stacked = jnp.stack(out)
+    return stacked[:, 0] if b.ndim == 1 else stacked
 
 
 def solve(A, b, plain: bool = False):

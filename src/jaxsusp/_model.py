@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from . import _indexing as ix
 from ._curves import Curve, evaluate, smooth_ramp
 from ._rotation import log_so3
 
@@ -504,8 +505,9 @@ def extended(model: Model, poses: Poses):
 
 def _world_points(ext, bodies, X):
     p, R, ref = ext
-    idx = jnp.asarray(bodies)
-    return p[idx] + jnp.einsum("nij,nj->ni", R[idx], X - ref[idx])
+    return ix.rows(p, bodies) + jnp.einsum(
+        "nij,nj->ni", ix.rows(R, bodies), X - ix.rows(ref, bodies)
+    )
 
 
 def _points(model, keys):
@@ -581,9 +583,7 @@ def equation_rows(kind, model: Model, joints) -> EquationRows:
             I.append(j.i)
             J.append(j.j)
             keys.append(getattr(j, "key", None))
-    return EquationRows(
-        tuple(I), tuple(J), tuple(keys), table[np.asarray(ia)], table[np.asarray(ib)]
-    )
+    return EquationRows(tuple(I), tuple(J), tuple(keys), ix.rows(table, ia), ix.rows(table, ib))
 
 
 def batch_residual(kind, model: Model, ext, joints, bodies=None):
@@ -594,9 +594,9 @@ def batch_residual(kind, model: Model, ext, joints, bodies=None):
         rows = equation_rows(kind, model, joints)
         I, J = (rows.i, rows.j) if bodies is None else bodies
         _, R, _ = ext
-        b = jnp.einsum("nab,nb->na", R[jnp.asarray(J)], rows.b)
+        b = jnp.einsum("nab,nb->na", ix.rows(R, J), rows.b)
         if kind is Orientation:
-            a = jnp.einsum("nab,nb->na", R[jnp.asarray(I)], rows.a)
+            a = jnp.einsum("nab,nb->na", ix.rows(R, I), rows.a)
             return jnp.sum(a * b, axis=-1)
         X = _points(model, rows.keys)
         d = _world_points(ext, I, X) - _world_points(ext, J, X)
@@ -637,8 +637,8 @@ def batch_deflection(kind, model: Model, ext, elems, bodies=None):
         _, R, _ = ext
         L, Rt = ([e.left for e in elems], [e.right for e in elems]) if bodies is None else bodies
         a, u0 = torsion_arms(model, elems)
-        tl = torsion_angle(a, u0[:, 0], R[jnp.asarray(L)])
-        tr = torsion_angle(a, u0[:, 1], R[jnp.asarray(Rt)])
+        tl = torsion_angle(a, u0[:, 0], ix.rows(R, L))
+        tr = torsion_angle(a, u0[:, 1], ix.rows(R, Rt))
         return tl - tr
     if kind is Bushing:
         p, R, _ = ext
@@ -647,8 +647,8 @@ def batch_deflection(kind, model: Model, ext, elems, bodies=None):
         B = bushing_frame(
             _axes(model, [e.axis for e in elems]), _axes(model, [e.x_ref for e in elems])
         )
-        Rj = R[jnp.asarray(J)]
-        Ri = R[jnp.asarray(I)]
+        Rj = ix.rows(R, J)
+        Ri = ix.rows(R, I)
         d = _world_points(ext, I, X) - _world_points(ext, J, X)
         BtRjt = jnp.einsum("nki,nlk->nil", B, Rj)  # B^T Rj^T
         trans = jnp.einsum("nil,nl->ni", BtRjt, d)
@@ -667,7 +667,10 @@ def batch_force(kind, elems, d):
         at = [(n, a) for n, e in enumerate(elems) for a, c in enumerate(e.curves) if c is not None]
         if at:
             n, a = np.asarray(at).T
-            f = f.at[n, a].set(evaluate([elems[k].curves[b] for k, b in at], d[n, a]))
+            flat = n * f.shape[1] + a
+            q = ix.rows(d.reshape(-1), flat)
+            f = ix.set_rows(f.reshape(-1), flat, evaluate([elems[k].curves[b] for k, b in at], q))
+            f = f.reshape(d.shape)
         return f
     raise TypeError(kind)
 
@@ -714,21 +717,21 @@ def line_forces(lines, L):
     for curve in (False, True):
         idx = kinds(CoilSpring, curve)
         if idx.size:
-            c = leaf(idx, "L_design") - L[idx]
+            c = leaf(idx, "L_design") - ix.rows(L, idx)
             if curve:
                 f = evaluate([lines[k].curve for k in idx], c)
             else:
                 f = leaf(idx, "preload") + leaf(idx, "rate") * c
-            out = out.at[idx].set(-f)
+            out = ix.set_rows(out, idx, -f)
         idx = kinds(Stop, curve)
         if idx.size:
             bump = np.asarray([lines[k].kind == "bump" for k in idx])
-            gap = leaf(idx, "L_design") - L[idx]
+            gap = leaf(idx, "L_design") - ix.rows(L, idx)
             travel = jnp.where(bump, gap, -gap)
             pen = smooth_ramp(travel - leaf(idx, "clearance"), leaf(idx, "width"))
             f = evaluate([lines[k].curve for k in idx], pen) if curve else leaf(idx, "rate") * pen
             # Bump stops push the ends apart (dV/dL < 0), rebound stops pull them together.
-            out = out.at[idx].set(jnp.where(bump, -f, f))
+            out = ix.set_rows(out, idx, jnp.where(bump, -f, f))
     return out
 
 

@@ -85,6 +85,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _indexing as ix
 from ._assembly import _hess
 from ._linalg import small_solve
 from ._model import CHASSIS, Inline, Orientation, Poses, Spherical, axis_of
@@ -364,7 +365,7 @@ def _levers(model, tree: Tree, R):
         return jnp.zeros((0, 3))
     X = jnp.stack([model.points[k] for k in keys])
     Xref = jnp.stack([model.points[model.body_ref[b]] for b in a])
-    return jnp.einsum("kab,kb->ka", R[a], X - Xref)
+    return jnp.einsum("kab,kb->ka", ix.rows(R, a), X - Xref)
 
 
 def axes(model, tree: Tree):
@@ -406,8 +407,8 @@ def rotations(model, tree: Tree, z, ref: Poses, ax=None):
     if hinges:
         ax = axes(model, tree) if ax is None else ax
         a = ax[: len(hinges)]
-        phi = z[np.asarray([tree.rot_cols[b][0] for b in hinges], int)]
-        phi0 = jax.vmap(_angle_about)(ref.R[np.asarray(hinges, int)], a)
+        phi = ix.rows(z, [tree.rot_cols[b][0] for b in hinges])
+        phi0 = jax.vmap(_angle_about)(ix.rows(ref.R, hinges), a)
         parts.append(a * (phi0 + phi)[:, None])
     parts.append(jnp.zeros((1, 3), z.dtype))
     stacked = jnp.concatenate(parts)
@@ -415,7 +416,7 @@ def rotations(model, tree: Tree, z, ref: Poses, ax=None):
     pos.update({b: tree.n_free + k for k, b in enumerate(hinges)})
     pos.update({b: pos[o] for b, o in enumerate(tree.follows) if o is not None})
     zero = tree.n_free + len(hinges)
-    return stacked[np.asarray([pos.get(b, zero) for b in range(nb)], int)]
+    return ix.rows(stacked, [pos.get(b, zero) for b in range(nb)])
 
 
 def anchored(model, ref: Poses) -> Poses:
@@ -426,7 +427,7 @@ def anchored(model, ref: Poses) -> Poses:
     if not hinges:
         return ref
     eye = jnp.broadcast_to(jnp.eye(3, dtype=ref.R.dtype), (len(hinges), 3, 3))
-    return Poses(p=ref.p, R=ref.R.at[np.asarray(hinges, int)].set(eye))
+    return Poses(p=ref.p, R=ix.set_rows(ref.R, hinges, eye))
 
 
 def _translations(model, tree: Tree, z, ref: Poses, ax=None):
@@ -443,7 +444,7 @@ def _translations(model, tree: Tree, z, ref: Poses, ax=None):
             X = model.points[model.body_ref[b]]
             out.append(X + a * (jnp.dot(a, ref.p[b] - X) + z[cols[0]]))
         else:
-            out.append(ref.p[b] + z[cols])
+            out.append(ref.p[b] + ix.rows(z, cols))
     return jnp.stack(out)
 
 
@@ -457,7 +458,7 @@ def poses(model, ref: Poses, z) -> Poses:
     theta = rotations(model, tree, z, ref, ax)
     R = jax.vmap(exp_so3)(theta) @ anchored(model, ref).R
     roots = np.asarray(tree.roots, int)
-    p = ref.p.at[roots].set(_translations(model, tree, z, ref, ax))
+    p = ix.set_rows(ref.p, roots, _translations(model, tree, z, ref, ax))
     if tree.entries:
         c, a, s, _ = _entry_arrays(model, tree)
         contrib = s[:, None] * _levers(model, tree, R)
@@ -466,8 +467,8 @@ def poses(model, ref: Poses, z) -> Poses:
         for b in hung:
             kind, what = tree.base[b]
             start.append(p[what] if kind == "root" else model.points[what])
-        sums = jnp.zeros((nb, 3), p.dtype).at[c].add(contrib)
-        p = p.at[hung].set(jnp.stack(start) + sums[hung])
+        sums = ix.add_at((nb, 3), (c,), contrib)
+        p = ix.set_rows(p, hung, jnp.stack(start) + ix.rows(sums, hung))
     for b, o in enumerate(tree.follows):
         if o is not None:
             # p_b = p_o + R_o (X_b - X_o + a (s_ref + s)): the design offset of the two
@@ -595,11 +596,7 @@ def tangent_values(model, P: Poses):
     if tree.entries:
         pairs, pair_of = _pairs(tree)
         _, _, s, _ = _entry_arrays(model, tree)
-        lev = (
-            jnp.zeros((len(pairs), 3), P.p.dtype)
-            .at[pair_of]
-            .add(s[:, None] * _levers(model, tree, P.R))
-        )
+        lev = ix.add_at((len(pairs), 3), (pair_of,), s[:, None] * _levers(model, tree, P.R))
         blocks = -skew(lev)
         parts.append(blocks.reshape(-1))
     if tree.axial:
@@ -611,7 +608,9 @@ def tangent_values(model, P: Poses):
             pairs, _ = _pairs(tree)
             idx = np.asarray(hp, int)
             a_of = np.asarray([tree.axis_index(pairs[k][1]) for k in hp], int)
-            parts.append(jnp.einsum("kij,kj->ki", blocks[idx], ax[a_of]).reshape(-1))
+            parts.append(
+                jnp.einsum("kij,kj->ki", ix.rows(blocks, idx), ix.rows(ax, a_of)).reshape(-1)
+            )
         for b, o in _prismatic(tree):
             parts.append((-skew(P.p[b] - P.p[o])).reshape(-1))
             parts.append(P.R[o] @ ax[tree.axis_index(b)])
