@@ -128,3 +128,35 @@ def test_a_sweep_traces_no_index_scatter(config):
     loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), Loads())
     jaxpr = jax.make_jaxpr(lambda m: _kernel(m, drivers, loads, Loads(), 64, True))(model)
     assert not _index_scatters(jaxpr.jaxpr)
+
+
+def test_large_updates_have_the_scatters_derivatives():
+    """Beyond the size where a 0/1 matrix would be a large constant, an update's derivative
+    is the scatter it replaces (whose transpose is a gather): the same values."""
+    n, m = 300, 500
+    idx = np.random.default_rng(3).integers(0, n, m)
+    distinct = np.random.default_rng(4).permutation(n)[:200]
+    x = jnp.asarray(RNG.normal(size=n))
+    v = jnp.asarray(RNG.normal(size=m))
+
+    def both(x, v):
+        new = (ix.add_rows(x, idx, v), ix.set_rows(x, distinct, v[:200]))
+        old = (x.at[idx].add(v), x.at[distinct].set(v[:200]))
+        return new, old
+
+    new, old = both(x, v)
+    for a, b in zip(new, old):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    f = lambda w: jax.jit(  # noqa: E731
+        jax.grad(
+            lambda x, v: sum(jnp.sum(jnp.sin(t) * (k + 1)) for k, t in enumerate(both(x, v)[w])),
+            (0, 1),
+        )
+    )(x, v)
+    for a, b in zip(f(0), f(1)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=1e-14)
+    t = jnp.asarray(RNG.normal(size=n))
+    j_new = jax.jvp(lambda x: both(x, v)[0], (x,), (t,))[1]
+    j_old = jax.jvp(lambda x: both(x, v)[1], (x,), (t,))[1]
+    for a, b in zip(j_new, j_old):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

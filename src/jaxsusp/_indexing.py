@@ -75,17 +75,79 @@ def rows(x, idx, axis: int = 0):
     return out.reshape(shape + x.shape[1:])
 
 
+def _gather(x, idx: tuple):
+    return x[np.asarray(idx, dtype=np.int64)]
+
+
+def _set_impl(x, idx: tuple, v, take):
+    n = x.shape[0]
+    src = list(range(n))
+    for k, i in enumerate(idx):
+        src[i] = n + k
+    return take(jnp.concatenate([x, v]), tuple(src))
+
+
+def _levels(n: int, idx: tuple):
+    """The rows `idx` touches, and per level the update each of them adds (``len(idx)``: a
+    zero row), so that level by level every row gets its updates in the order of `idx`."""
+    hits: list[list[int]] = [[] for _ in range(n)]
+    for k, i in enumerate(idx):
+        hits[i].append(k)
+    touched = tuple(i for i in range(n) if hits[i])
+    depth = max((len(hits[i]) for i in touched), default=0)
+    m = len(idx)
+    pick = tuple(hits[i][k] if k < len(hits[i]) else m for k in range(depth) for i in touched)
+    return touched, depth, pick
+
+
+def _add_impl(x, idx: tuple, v, take):
+    touched, depth, pick = _levels(x.shape[0], idx)
+    if not touched:
+        return x
+    vz = jnp.concatenate([v, jnp.zeros((1,) + x.shape[1:], x.dtype)])  # the zero row
+    parts = take(vz, pick).reshape((depth, len(touched)) + x.shape[1:])  # one gather
+    out = take(x, touched)
+    for k in range(depth):
+        out = out + parts[k]
+    return _set_impl(x, touched, out, take)
+
+
+# Large updates (the assembled Jacobian's) are gathers too, but their derivatives are the
+# scatters they replace: a scatter's derivative is a gather, so the reverse pass of a
+# gradient gathers instead of scattering into a 0/1 matrix too large to be a constant.
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _set_large(x, v, idx: tuple):
+    return _set_impl(x, idx, v, _gather)
+
+
+@_set_large.defjvp
+def _set_large_jvp(idx, primals, tangents):
+    (x, v), (dx, dv) = primals, tangents
+    at = dx.at[np.asarray(idx, dtype=np.int64)]
+    return _set_large(x, v, idx), at.set(dv, unique_indices=True)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _add_large(x, v, idx: tuple):
+    return _add_impl(x, idx, v, _gather)
+
+
+@_add_large.defjvp
+def _add_large_jvp(idx, primals, tangents):
+    (x, v), (dx, dv) = primals, tangents
+    return _add_large(x, v, idx), dx.at[np.asarray(idx, dtype=np.int64)].add(dv)
+
+
 def set_rows(x, idx, v):
     """``x.at[idx].set(v)`` for static, distinct `idx` (`v`: ``(len(idx),) + x.shape[1:]``)."""
     idx = _as_index(idx, x.shape[0])
     if len(set(idx)) != len(idx):
         raise ValueError("set_rows needs distinct indices")
     n = x.shape[0]
-    src = list(range(n))
-    for k, i in enumerate(idx):
-        src[i] = n + k
     v = jnp.broadcast_to(jnp.asarray(v, x.dtype), (len(idx),) + x.shape[1:])
-    return _take(jnp.concatenate([x, v]), tuple(src))
+    if n * (n + len(idx)) > _DOT_ENTRIES:
+        return _set_large(x, v, idx)
+    return _set_impl(x, idx, v, _take)
 
 
 def add_rows(x, idx, v):
@@ -94,20 +156,10 @@ def add_rows(x, idx, v):
     idx = _as_index(idx, x.shape[0])
     n, m = x.shape[0], len(idx)
     v = jnp.broadcast_to(jnp.asarray(v, x.dtype), (m,) + x.shape[1:])
-    hits: list[list[int]] = [[] for _ in range(n)]
-    for k, i in enumerate(idx):
-        hits[i].append(k)
-    touched = [i for i in range(n) if hits[i]]
-    if not touched:
-        return x
-    vz = jnp.concatenate([v, jnp.zeros((1,) + x.shape[1:], x.dtype)])  # row m: zero
-    levels = max(len(hits[i]) for i in touched)
-    pick = [[hits[i][k] if k < len(hits[i]) else m for i in touched] for k in range(levels)]
-    parts = rows(vz, pick)  # (levels, touched, ...): one gather, added level by level
-    out = rows(x, touched)
-    for k in range(levels):
-        out = out + parts[k]
-    return set_rows(x, touched, out)
+    touched, _, pick = _levels(n, idx)
+    if max(n * (n + len(touched)), len(pick) * (m + 1), len(touched) * n) > _DOT_ENTRIES:
+        return _add_large(x, v, idx)
+    return _add_impl(x, idx, v, _take)
 
 
 def add_at(shape: tuple, idx, v):
