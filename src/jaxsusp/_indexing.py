@@ -1,19 +1,22 @@
-"""Row selection and row updates at static (NumPy) indices, with dots for derivatives.
+"""Row selection and row updates at static (NumPy) indices, without scatters over index arrays.
 
 ``x[idx]``, ``x.at[idx].set(v)`` and ``x.at[idx].add(v)`` with an index array are a gather
 and scatters; the derivative of a gather is a scatter-add. XLA:CPU compiles every scatter
 into a loop of its own (a ``while`` with its own body and condition), so that the five-link
 sweep's program held about 75 such loops, mostly from the derivatives of point and pose
 selections inside the Newton step. Here the indices are static, so every operation is a
-gather (which XLA fuses into the kernels around it), and every derivative is one product with
-a constant 0/1 selection matrix (a dot; its transpose another dot): no scatter is traced.
+gather (which XLA fuses into the kernels around it), and the derivative of a selection is a
+product with a constant 0/1 selection matrix (a dot; its transpose another dot). Where that
+matrix would be a large constant (above ``_DOT_ENTRIES`` entries: the assembled Jacobian's
+and force vector's updates) the derivative is that of the indexing replaced (a selection's
+a gather, an update's the scatter, whose transpose is a gather): such scatters appear only
+in derivatives, never in a sweep without one.
 
 The values are those of the indexing they replace, bitwise: a selection is the same gather,
 an update a gather from the rows and the updates side by side, and an accumulation adds the
 updates of a row in the order of `idx`, as a scatter-add does. The derivatives are exact
 too (products with ones and zeros), with the sums of a repeated index in another order.
-Floating-point arrays only (the leading axis is the one indexed).
-"""
+Floating-point arrays only (the leading axis is the one indexed)."""
 
 from __future__ import annotations
 
@@ -39,9 +42,13 @@ def _selection(idx: tuple, n: int) -> np.ndarray:
     return S
 
 
+def _gather(x, idx: tuple):
+    return x[np.asarray(idx, dtype=np.int64)]
+
+
 @functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
 def _take(x, idx: tuple):
-    return x[np.asarray(idx, dtype=np.int64)]
+    return _gather(x, idx)
 
 
 # Above this many entries (128 kB) the selection matrix would make the program large (it is a
@@ -54,7 +61,7 @@ _DOT_ENTRIES = 1 << 14
 def _take_jvp(idx, primals, tangents):
     (x,), (dx,) = primals, tangents
     if len(idx) * x.shape[0] > _DOT_ENTRIES:
-        return _take(x, idx), dx[np.asarray(idx, dtype=np.int64)]
+        return _take(x, idx), _gather(dx, idx)
     S = jnp.asarray(_selection(idx, x.shape[0]), dx.dtype)
     return _take(x, idx), jnp.tensordot(S, dx, axes=1)
 
@@ -69,14 +76,10 @@ def rows(x, idx, axis: int = 0):
             tuple(range(axis, axis + np.ndim(idx))),
         )
     shape = np.shape(idx)
-    if not jnp.issubdtype(x.dtype, jnp.inexact):
+    if not jnp.issubdtype(x.dtype, jnp.inexact):  # no derivative: the plain gather
         return x[np.asarray(idx, dtype=np.int64)]
     out = _take(x, _as_index(idx, x.shape[0]))
     return out.reshape(shape + x.shape[1:])
-
-
-def _gather(x, idx: tuple):
-    return x[np.asarray(idx, dtype=np.int64)]
 
 
 def _set_impl(x, idx: tuple, v, take):
