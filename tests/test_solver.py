@@ -301,3 +301,36 @@ def test_no_batched_lapack_call_in_batched_sweeps():
     # The check can fail: a batched LU is found where there is one.
     As = jnp.stack([jnp.eye(3), 2 * jnp.eye(3)])
     assert _batched_lapack(jax.vmap(jnp.linalg.solve), As, As[:, 0])
+
+
+@pytest.mark.slow
+def test_a_sweep_gradient_traces_the_solver_loop_once(monkeypatch):
+    """The root's derivative is a custom JVP of the identity on it (`_implicit`), with the
+    iterations run on inputs held constant, so a sweep's gradient linearises the Newton loop
+    as it was traced: tracing the gradient after the sweep itself traces no root find again
+    (when the whole solve was the custom JVP, its rule traced the solve a second time).
+    Traced, not compiled; fails on that code (one more). The gradient's values are checked
+    against central differences in ``test_optimize.py``, ``test_rear_templates.py`` and the
+    benchmark."""
+    from jaxsusp._continuation import _kernel
+    from jaxsusp._inputs import Drivers, Loads
+
+    calls = []
+    root_find = optx.root_find
+    monkeypatch.setattr(optx, "root_find", lambda *a, **k: calls.append(1) or root_find(*a, **k))
+    model = jaxsusp.load(CONFIGS / "double_wishbone.toml")
+    n = 3
+    drivers = jax.vmap(lambda w: Drivers((w, w), 0.0))(jnp.linspace(-20.0, 20.0, n))
+    loads = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), Loads())
+
+    def objective(dz):
+        pts = dict(model.points)
+        pts["L.lca_outer"] = pts["L.lca_outer"].at[2].add(dz)
+        m = eqx.tree_at(lambda m: m.points, model, pts)
+        res = _kernel._fun(m, drivers, loads, Loads(), 64, False)
+        return jnp.sum(res.values["left"]["r_e_mm"])
+
+    jax.jit(objective).trace(jnp.zeros(()))
+    traced = len(calls)
+    jax.jit(jax.grad(objective)).trace(jnp.zeros(()))
+    assert len(calls) == traced

@@ -44,6 +44,7 @@ from ._equilibrium import (
     design_state,
     diagnose,
     failure_message,
+    no_grad,
 )
 from ._loadcases import ROLL, LoadCase, unsteered_problem
 from ._model import Model, strong_floats
@@ -98,19 +99,13 @@ def _ramped(d, lo, base, f, ph, fb):
     return d, lo
 
 
-def _no_grad(tree):
-    return jax.tree_util.tree_map(
-        lambda x: jax.lax.stop_gradient(x) if eqx.is_inexact_array(x) else x, tree
-    )
-
-
 def _step_outputs(model, st, factors, ph):
     """The extended C (24 x 24, with the spring-length DOFs that Adams/Car's steer axis locks;
     from the solver's factors) on step rows (phase 2), zeros on ramp rows; not differentiated
     here (:func:`_with_derivative` gives the sweep's C its derivative)."""
     return jax.lax.cond(
         ph == 2,
-        lambda st, f: compliance_from_factors(_no_grad(model), _no_grad(st), f, True),
+        lambda st, f: compliance_from_factors(no_grad(model), no_grad(st), f, True),
         lambda st, f: jnp.zeros((18 + N_EXTRA,) * 2, st.lam.dtype),
         st,
         factors,

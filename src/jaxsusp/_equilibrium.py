@@ -559,12 +559,31 @@ class _Outcome(eqx.Module):
     chords: Array
 
 
-@eqx.filter_custom_jvp
+def no_grad(tree):
+    """`tree` with a ``stop_gradient`` on every floating-point array (other leaves as they
+    are)."""
+    return jax.tree_util.tree_map(
+        lambda x: jax.lax.stop_gradient(x) if eqx.is_inexact_array(x) else x, tree
+    )
+
+
 def _root(args, y0, factors, fresh, *, max_steps):
     """The root of :func:`_residual_reduced` (``args = (model, ref, drivers, loads)``) by
     :class:`~jaxsusp._solver.DampedNewton` from `y0`, the factors of its Jacobian there (in
     the solve's coordinates) and an :class:`_Outcome`. Differentiated implicitly with those
-    factors (:func:`_root_jvp`)."""
+    factors (:func:`_implicit`).
+
+    The iterations run on inputs without derivatives, and the root gets its derivative from
+    :func:`_implicit` (a custom JVP of the identity): a derivative of the whole solve then
+    linearises the solver's loop as it was traced, without tracing it again. (As a custom
+    JVP of the whole solve, its rule ran the solve once more: in a sweep's gradient, the
+    Newton loop traced twice.)"""
+    held_args, held_y0, held_factors = no_grad((args, y0, factors))
+    y, fac, outcome = _iterate(held_args, held_y0, held_factors, fresh, max_steps)
+    return _implicit(y, fac, args), fac, outcome
+
+
+def _iterate(args, y0, factors, fresh, max_steps):
     model = args[0]
     merit_w, tol_w = _row_weights(model)
     sol: optx.Solution = optx.root_find(
@@ -584,7 +603,7 @@ def _root(args, y0, factors, fresh, *, max_steps):
         y0,
         args=args,
         options=None if factors is None else {"factors": factors, "fresh": fresh},
-        # Never differentiated: `_root_jvp` is the derivative.
+        # Never differentiated: `_implicit` is the derivative.
         adjoint=optx.ImplicitAdjoint(linear_solver=SolverJacobianSolve()),
         max_steps=max_steps,
         throw=False,
@@ -593,20 +612,26 @@ def _root(args, y0, factors, fresh, *, max_steps):
     return sol.value, st.factors, _Outcome(st.f, sol.result, st.newton, st.chords)
 
 
-@_root.def_jvp
-def _root_jvp(primals, tangents, *, max_steps):
+@eqx.filter_custom_jvp
+def _implicit(y, factors, args):
+    """`y`, the root of ``_residual_reduced(., args)``, with its implicit derivative."""
+    del factors, args
+    return y
+
+
+@_implicit.def_jvp
+def _implicit_jvp(primals, tangents):
     """Implicit differentiation of the root ``f(y*, args) = 0``: ``dy* = -(df/dy)^-1
     (df/dargs . t)``, with ``(df/dy)^-1`` from the solver's own factors of its last Jacobian
     (:func:`jaxsusp._solver.local_solve`; the one the compliance matrix uses), so no
     Jacobian or factorisation is formed for the derivative. Linear in the tangents, so
-    reverse mode transposes it (the factors' solve transposed)."""
-    args, y0, factors, fresh = primals
-    out = _root(args, y0, factors, fresh, max_steps=max_steps)
-    y, fac = out[0], jax.lax.stop_gradient(out[1])
-    _, df = eqx.filter_jvp(lambda a: _residual_reduced(y, a), (args,), (tangents[0],))
-    none = jax.tree_util.tree_map(lambda _: None, out[1:])  # factors and outcome: constants
-    dy = None if df is None else -local_solve(fac, df)
-    return out, (dy, *none)
+    reverse mode transposes it (the factors' solve transposed). The root does not depend on
+    where the solve started, nor on the factors (`y`'s and `factors`' tangents, zero from
+    :func:`_root`, are not used)."""
+    y, factors, args = primals
+    fac = jax.lax.stop_gradient(factors)
+    _, df = eqx.filter_jvp(lambda a: _residual_reduced(y, a), (args,), (tangents[2],))
+    return y, (None if df is None else -local_solve(fac, df))
 
 
 def design_state(model: Model) -> State:

@@ -1,7 +1,7 @@
 """Newton's method with a backtracking line search, as an optimistix root finder.
 
 It plugs into ``optx.root_find``. The axle's solves are differentiated implicitly with the
-solver's own factors (``jaxsusp._equilibrium._root``); for other root finds with
+solver's own factors (``jaxsusp._equilibrium._implicit``); for other root finds with
 ``optx.ImplicitAdjoint``, :class:`SolverJacobianSolve` does the adjoint's linear solves with
 the solver's own Jacobian (the iterations are never differentiated either way).
 
