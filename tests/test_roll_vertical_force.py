@@ -46,6 +46,33 @@ def test_roll_at_held_total_vertical_force(model):
     assert np.all(np.isnan(np.asarray(res.values["left"]["bump_caster_deg_per_mm"])))
 
 
+def test_roll_caster_at_every_step_while_the_body_settles(model):
+    """Every step of a roll & vertical force case is a roll, also where the common height
+    moves so much that the driven increments are not opposite (the springs' and stops'
+    forces change): with the springs at 0.15 of their rate (the same program as CASE), the
+    increments are opposite only to 7 % at the ends, where the classification by the
+    increments (opposite to within 5 %, as for a sweep of driven heights) left 4 of the 9
+    steps without a roll caster. Against the slope of the parabola through three steps."""
+    soft = model
+    for i, e in enumerate(model.elements):
+        if e.name.endswith(".spring"):
+            soft = eqx.tree_at(lambda m, i=i: m.elements[i].rate, soft, 0.15 * e.rate)
+    res = jaxsusp.run(soft, CASE)
+    zl = np.asarray(res.values["left"]["wheel_travel_mm"])
+    zr = np.asarray(res.values["right"]["wheel_travel_mm"])
+    dl, dr = np.diff(zl), np.diff(zr)
+    assert np.max(np.abs(dl + dr) / np.abs(dl - dr)) > 0.06  # not an opposite travel
+    t = abs(float(model.points["R.wheel_center"][1] - model.points["L.wheel_center"][1]))
+    phi = np.degrees(np.arctan((zl - zr) * 1e-3 / t))
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        rc = np.asarray(res.values[side]["roll_caster_deg_per_deg"])
+        assert np.all(np.isfinite(rc)), side
+        c = np.asarray(res.values[side]["caster_deg"])
+        for k, (a, b) in ((0, (0, 3)), (1, (0, 3)), (8, (6, 9))):  # one-sided, central
+            p = np.polyfit(sign * phi[a:b], c[a:b], 2)
+            assert rc[k] == pytest.approx(np.polyval(np.polyder(p), sign * phi[k]), rel=1e-7)
+
+
 def test_roll_derivative_is_the_implicit_one(model):
     # The toe at the largest roll as a function of the spring rate: forward-mode derivative
     # (through the final Newton step on the wheel heights) against central differences.

@@ -318,7 +318,7 @@ def _slope(f, x):
     return jnp.where(jnp.isfinite(out), out, fwd)
 
 
-def caster_slopes(model: Model, cv: dict, drivers) -> dict:
+def caster_slopes(model: Model, cv: dict, drivers, rolling=None) -> dict:
     """Bump caster and roll caster of each wheel along a sweep: the slopes of ``caster_deg``
     (Adams/Car's steer axis, which moves in the carrier as the bushings' loads change, so
     not a tangent of C) by second-order differences of the steps (:func:`_slope`).
@@ -329,11 +329,14 @@ def caster_slopes(model: Model, cv: dict, drivers) -> dict:
     - ``roll_caster_deg_per_deg``: over the roll angle that lifts that wheel, ``atan`` of
       the driven heights' difference (the pads, with tyres) over the wheel centres' design
       track (as the roll & vertical force case's input angle is), at
-      the steps of a roll (driven increments opposite to within 5 % of their difference:
-      opposite travel, roll & vertical force).
+      the steps of a roll: driven increments opposite to within 5 % of their difference
+      (opposite travel), or every step of a roll & vertical force case (`rolling`), whose
+      common height moves as the springs' and stops' forces change.
 
     NaN elsewhere. ``cv``: a sweep's values (``(cases, steps)``), ``drivers``: its per-step
-    :class:`Drivers`. Returns ``{side: {key: (cases, steps)}}``."""
+    :class:`Drivers`; `rolling`: ``(cases, steps)`` booleans, the steps that are a roll,
+    instead of those found from the driven increments (:func:`jaxsusp.run` passes every
+    step of a roll & vertical force case). Returns ``{side: {key: (cases, steps)}}``."""
     wt = drivers.wheel_travel  # (cases, steps, 2), mm
     held = jnp.all(drivers.force_mode < 0.5, axis=-1)
     d = jnp.diff(wt, axis=1)
@@ -344,7 +347,10 @@ def caster_slopes(model: Model, cv: dict, drivers) -> dict:
 
     par = at_steps((jnp.abs(d[..., 0] - d[..., 1]) < 1e-9) & (jnp.abs(d[..., 0]) > 1e-9))
     diff = jnp.abs(d[..., 0] - d[..., 1])
-    rolling = at_steps((jnp.abs(d[..., 0] + d[..., 1]) <= 0.05 * diff) & (diff > 1e-9))
+    if rolling is None:
+        rolling = at_steps((jnp.abs(d[..., 0] + d[..., 1]) <= 0.05 * diff) & (diff > 1e-9))
+    else:
+        rolling = held & jnp.broadcast_to(jnp.asarray(rolling, bool), held.shape)
     y = [model.points[w.center_key][1] for w in model.wheels]
     track = jnp.abs(y[1] - y[0]) / MM
     roll = jnp.arctan((wt[..., 0] - wt[..., 1]) / track) * RAD2DEG  # left wheel up

@@ -481,13 +481,18 @@ def _run_roll(model: Model, case: LoadCase, max_steps, throw, progress, chunk=No
     if progress is not None:
         progress(n, n)
     res = jax.tree_util.tree_map(lambda x: x[1:] if _is_array(x) else x, full)
-    # The slopes along the steps alone (the base point is not a neighbour of the first).
+    # The slopes along the steps alone (the base point is not a neighbour of the first),
+    # every step a roll (its common height moves as the springs' and stops' forces change,
+    # so the driven increments are not opposite).
     wt = (d0.wheel_travel + h[:, None] + half[:, None] * jnp.array([1.0, -1.0]))[1:]
     d = eqx.tree_at(lambda d: d.wheel_travel, drivers, wt)
     one = lambda x: x[None]  # noqa: E731
     slopes = (
         caster_slopes(
-            model, jax.tree_util.tree_map(one, res.values), jax.tree_util.tree_map(one, d)
+            model,
+            jax.tree_util.tree_map(one, res.values),
+            jax.tree_util.tree_map(one, d),
+            rolling=np.ones((1, n), bool),
         )
         if model.steered
         else {}
