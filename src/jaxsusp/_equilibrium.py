@@ -627,7 +627,9 @@ def _implicit_jvp(primals, tangents):
     Jacobian or factorisation is formed for the derivative. Linear in the tangents, so
     reverse mode transposes it (the factors' solve transposed). The root does not depend on
     where the solve started, nor on the factors (`y`'s and `factors`' tangents, zero from
-    :func:`_root`, are not used)."""
+    :func:`_root`, are not used). Exact to first order: differentiated again, the rule holds
+    the root and the factors constant, so a second derivative through a solve is not exact
+    (Limitations)."""
     y, factors, args = primals
     fac = jax.lax.stop_gradient(factors)
     _, df = eqx.filter_jvp(lambda a: _residual_reduced(y, a), (args,), (tangents[2],))
