@@ -79,52 +79,6 @@ def test_derivatives_forward_and_reverse():
     np.testing.assert_allclose(np.asarray(h_new), np.asarray(h_old), rtol=1e-14, atol=1e-14)
 
 
-# Index arrays of a few evenly spaced runs (slices, no gather), and one of more runs (a gather).
-RUNS = {
-    "all rows": (np.arange(7), 0),
-    "contiguous": (np.arange(2, 6), 0),
-    "strided": (np.array([1, 3, 5]), 0),
-    "one row repeated": (np.array([4, 4, 4, 4]), 0),
-    "runs": (np.array([5, 6, 0, 2, 4, 1, 1]), 0),
-    "many runs": (np.arange(7)[::-1], 1),  # seven runs of one
-}
-
-
-def _primitives(jaxpr) -> list:
-    """The primitives of `jaxpr`, nested ones (a custom derivative's primal) included."""
-    found = []
-    for eqn in jaxpr.eqns:
-        found.append(eqn.primitive.name)
-        for p in eqn.params.values():
-            for sub in p if isinstance(p, (list, tuple)) else [p]:
-                inner = getattr(sub, "jaxpr", sub)
-                if hasattr(inner, "eqns"):
-                    found += _primitives(inner)
-    return found
-
-
-@pytest.mark.parametrize("name", RUNS)
-def test_selections_of_runs_are_slices(name):
-    """A selection of at most four evenly spaced runs is slices put together (XLA fuses them
-    into the kernels that read them, a gather is a kernel of its own), with the values and
-    derivatives of the gather, forward and reverse; more runs are a gather."""
-    idx, gathers = RUNS[name]
-    sel = lambda x: ix.rows(x, idx)  # noqa: E731
-    np.testing.assert_array_equal(np.asarray(sel(X)), np.asarray(X[idx]))
-    jaxpr = jax.make_jaxpr(jax.grad(lambda x: jnp.sum(jnp.sin(sel(x)))))(X)
-    names = _primitives(jaxpr.jaxpr)
-    assert names.count("gather") == gathers, names
-    t = jnp.asarray(RNG.normal(size=X.shape))
-    np.testing.assert_array_equal(
-        np.asarray(jax.jvp(sel, (X,), (t,))[1]),
-        np.asarray(jax.jvp(lambda x: x[idx], (X,), (t,))[1]),
-    )
-    g = lambda f: jax.grad(lambda x: jnp.sum(jnp.sin(f(x)) * jnp.arange(len(idx))[:, None]))(X)  # noqa: E731
-    np.testing.assert_allclose(
-        np.asarray(g(sel)), np.asarray(g(lambda x: x[idx])), rtol=1e-15, atol=1e-15
-    )
-
-
 def test_set_rows_refuses_repeated_indices():
     with pytest.raises(ValueError, match="distinct"):
         ix.set_rows(X, REPEATED, V)

@@ -5,19 +5,14 @@ and scatters; the derivative of a gather is a scatter-add. XLA:CPU compiles ever
 into a loop of its own (a ``while`` with its own body and condition), so that the five-link
 sweep's program held about 75 such loops, mostly from the derivatives of point and pose
 selections inside the Newton step. Here the indices are static, so every operation is a
-selection: where the indices are a few evenly spaced runs (most of them: a point's rows,
-every other row, one row repeated), slices put together, which XLA fuses into the kernels
-that read them and which need no derivative rule; otherwise a gather (a kernel of its own),
-whose derivative is a product with a constant 0/1 selection matrix (a dot; its transpose
-another dot). Slices in place of gathers: the five-link sweep's program 1,491 -> 1,412
-kernels, its gradient's 3,089 -> 2,906 and that gradient's XLA compile 0.78-0.87x
-(docs/benchmarks.md, step 15). Where the 0/1 matrix would be a large constant (above
-``_DOT_ENTRIES`` entries: the assembled Jacobian's and force vector's updates) the
-derivative is that of the indexing replaced (a selection's a gather, an update's the
-scatter, whose transpose is a gather): such scatters appear only in derivatives, never in a
-sweep without one.
+gather (which XLA fuses into the kernels around it), and the derivative of a selection is a
+product with a constant 0/1 selection matrix (a dot; its transpose another dot). Where that
+matrix would be a large constant (above ``_DOT_ENTRIES`` entries: the assembled Jacobian's
+and force vector's updates) the derivative is that of the indexing replaced (a selection's
+a gather, an update's the scatter, whose transpose is a gather): such scatters appear only
+in derivatives, never in a sweep without one.
 
-The values are those of the indexing they replace, bitwise: a selection copies the same rows,
+The values are those of the indexing they replace, bitwise: a selection is the same gather,
 an update a gather from the rows and the updates side by side, and an accumulation adds the
 updates of a row in the order of `idx`, as a scatter-add does. The derivatives are exact
 too (products with ones and zeros), with the sums of a repeated index in another order.
@@ -47,63 +42,13 @@ def _selection(idx: tuple, n: int) -> np.ndarray:
     return S
 
 
-# At most this many pieces, a selection is slices of `x` put together (see _segments).
-_MAX_PIECES = 4
-
-
-@functools.lru_cache(maxsize=4096)
-def _segments(idx: tuple) -> tuple | None:
-    """`idx` as runs ``(start, length, step)`` of evenly spaced indices (step >= 0; 0: one
-    row repeated), or ``None`` where that takes more than ``_MAX_PIECES`` runs. A selection
-    made of such runs is slices (a broadcast for a repeated row) and one concatenation: XLA
-    fuses those into the kernels that read them, where a gather is a kernel of its own; they
-    are linear, with transposes that are pads and sums (no scatter), so they need no
-    derivative rule of their own."""
-    out: list[tuple[int, int, int]] = []
-    k, n = 0, len(idx)
-    while k < n:
-        if k + 1 < n and idx[k + 1] >= idx[k]:
-            d, j = idx[k + 1] - idx[k], k + 1
-            while j + 1 < n and idx[j + 1] - idx[j] == d:
-                j += 1
-            out.append((idx[k], j - k + 1, d))
-            k = j + 1
-        else:
-            out.append((idx[k], 1, 1))
-            k += 1
-        if len(out) > _MAX_PIECES:
-            return None
-    return tuple(out)
-
-
-def _pieces(x, segments: tuple):
-    parts = []
-    for a, m, d in segments:
-        if d == 0:
-            parts.append(jnp.broadcast_to(x[a : a + 1], (m,) + x.shape[1:]))
-        else:
-            parts.append(jax.lax.slice_in_dim(x, a, a + (m - 1) * d + 1, d))
-    return parts[0] if len(parts) == 1 else jnp.concatenate(parts)
-
-
 def _gather(x, idx: tuple):
-    segments = _segments(idx) if idx else None
-    if segments is not None:
-        return _pieces(x, segments)
     return x[np.asarray(idx, dtype=np.int64)]
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
-def _take_rule(x, idx: tuple):
-    return _gather(x, idx)
-
-
 def _take(x, idx: tuple):
-    """``x[idx]``: slices where `idx` is a few runs (_segments), else a gather with the
-    derivative rule below."""
-    if idx and _segments(idx) is not None:
-        return _gather(x, idx)
-    return _take_rule(x, idx)
+    return _gather(x, idx)
 
 
 # Above this many entries (128 kB) the selection matrix would make the program large (it is a
@@ -112,13 +57,13 @@ def _take(x, idx: tuple):
 _DOT_ENTRIES = 1 << 14
 
 
-@_take_rule.defjvp
+@_take.defjvp
 def _take_jvp(idx, primals, tangents):
     (x,), (dx,) = primals, tangents
     if len(idx) * x.shape[0] > _DOT_ENTRIES:
-        return _take_rule(x, idx), _gather(dx, idx)
+        return _take(x, idx), _gather(dx, idx)
     S = jnp.asarray(_selection(idx, x.shape[0]), dx.dtype)
-    return _take_rule(x, idx), jnp.tensordot(S, dx, axes=1)
+    return _take(x, idx), jnp.tensordot(S, dx, axes=1)
 
 
 def rows(x, idx, axis: int = 0):
